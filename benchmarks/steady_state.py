@@ -4,9 +4,13 @@
 
 In one process, for ref-8.2cc at a few operating points:
 
-- **ours**: ``gpjax_pump.simulate.solve`` (Newton shooting on the pitch map with our fixed-grid
-  Radau IIA, plus the pitch of samples that gives the flow), median wall time of several calls
-  after compilation. B1 is the median over the points.
+- **ours**: ``gpjax_pump.simulate.solve_hydraulics`` (Newton shooting on the pitch map with our
+  fixed-grid Radau IIA, plus the pitch of samples that gives the flow, the gears held at the
+  bushing micromotion), median wall time of several calls after compilation; the baselines
+  solve this same problem. ``b1_hydraulic_seconds`` is its median over the points.
+- **B1**: ``gpjax_pump.simulate.solve``, the whole job of the guide's B1: pressures, flow,
+  torque and the journal-bearing eccentricities coupled to the gaps (the eccentricity fixed
+  point, each iteration a warm-started periodic solve). ``b1_seconds`` is its median.
 - **baseline 1, scipy**: ``solve_ivp`` LSODA and BDF on the same jitted right-hand side (in the
   same log-air-pressure state) with the jitted ``jax.jacfwd`` Jacobian, from a cold start (every
   chamber and the suction volume at p_S, the delivery volume at p_D), pitch by pitch (each pitch
@@ -48,7 +52,7 @@ import gpjax_pump
 from gpjax_pump import units as u
 from gpjax_pump.hydraulics import steady as st
 from gpjax_pump.hydraulics import transient as tr
-from gpjax_pump.simulate import build_model, operating_point, solve
+from gpjax_pump.simulate import build_model, operating_point, solve, solve_hydraulics
 
 TOL_BAR = 1e-4  # the periodic solve's own tolerance (pump.numerics.newton_tol)
 REF_TOL_BAR = 1e-5
@@ -171,16 +175,41 @@ def main(argv=None):
 
         # --- ours -----------------------------------------------------------------------------
         t = time.perf_counter()
-        res = solve(model, op)
+        res = solve_hydraulics(model, op)
         jax.block_until_ready(res)
         if i == 0:
-            compile_s["solve"] = time.perf_counter() - t
+            compile_s["solve_hydraulics"] = time.perf_counter() - t
         times = []
         for _ in range(repeats):
             t = time.perf_counter()
-            res = solve(model, op)
+            res = solve_hydraulics(model, op)
             jax.block_until_ready(res)
             times.append(time.perf_counter() - t)
+
+        # The whole B1 job: pressures, flow, torque and the bearing eccentricities, coupled.
+        t = time.perf_counter()
+        full = solve(model, op)
+        jax.block_until_ready(full)
+        if i == 0:
+            compile_s["solve"] = time.perf_counter() - t
+        times_c = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            full = solve(model, op)
+            jax.block_until_ready(full)
+            times_c.append(time.perf_counter() - t)
+        row["coupled"] = {
+            "seconds": statistics.median(times_c),
+            "all_seconds": times_c,
+            "converged": bool(full.converged),
+            "coupling_iterations": int(full.coupling_iterations),
+            "torque_Nm": float(full.torque),
+            "flow_lpm": float(full.flow) / u.LPM,
+        }
+        log(
+            f"[{name}] coupled {row['coupled']['seconds']:.2f} s (median of {repeats}), "
+            f"{row['coupled']['coupling_iterations']} coupling iterations"
+        )
         ours = {
             "seconds": statistics.median(times),
             "all_seconds": times,
@@ -320,7 +349,8 @@ def main(argv=None):
         "quick": args.quick,
         "pump": "ref-8.2cc",
         "tol_bar": TOL_BAR,
-        "b1_seconds": statistics.median(r["ours"]["seconds"] for r in rows),
+        "b1_seconds": statistics.median(r["coupled"]["seconds"] for r in rows),
+        "b1_hydraulic_seconds": statistics.median(r["ours"]["seconds"] for r in rows),
         "b1_speedup_vs_scipy": statistics.median(r["speedup_vs_scipy"] for r in rows),
         "b1_speedup_vs_time_integration": statistics.median(
             r["speedup_vs_time_integration"] for r in rows

@@ -1,10 +1,14 @@
-"""One operating point end to end: pump -> geometry -> hydraulics -> periodic steady state.
+"""One operating point end to end: pump -> geometry -> hydraulics -> mechanics and bearings ->
+coupled steady state.
 
 ``build_model(pump)`` does the per-pump work once (the geometry tables, a few seconds);
-``solve(model, op)`` is the jitted, vmappable steady state of one operating point (or of a batch:
-give :func:`operating_point` arrays); ``simulate(pump, ...)`` does both for a single point from
-engineering units. Gradients flow through all of it (the periodic solve by the implicit
-function theorem, the geometry by plain autodiff).
+``solve(model, op)`` is the jitted, vmappable coupled steady state of one operating point (or of
+a batch: give :func:`operating_point` arrays): chamber pressures, flows, forces, torques and the
+journal-bearing eccentricities that carry the gear forces. ``solve_hydraulics(model, op)`` is
+the hydraulic steady state alone at the model's fixed micromotion. ``simulate(pump, ...)`` does
+it all for a single point from engineering units. Gradients flow through all of it (the periodic
+solve and the eccentricity fixed point by the implicit function theorem, the geometry by plain
+autodiff).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from . import coupling as cp
 from .geometry.build import Geometry, build_geometry
 from .hydraulics import steady as st
 from .hydraulics.model import (
@@ -25,17 +30,23 @@ from .hydraulics.model import (
     operating_point,
 )
 from .hydraulics.results import HydraulicResult, steady_result
+from .hydraulics.results import to_engineering as _hydraulic_engineering
+from .mechanics.balance import MechanicsOptions
 from .pump.errors import PumpFileError
 from .pump.model import Pump
 
 __all__ = [
+    "MechanicsOptions",
     "Model",
     "OperatingPoint",
+    "PumpResult",
     "build_model",
     "check_operating_point",
     "operating_point",
     "simulate",
     "solve",
+    "solve_hydraulics",
+    "to_engineering",
 ]
 
 # Limits of an operating point a user may ask for (engineering units). They bound the model's
@@ -48,45 +59,92 @@ LIMITS = {
 }
 
 
+PumpResult = cp.PumpResult
+
+
 class Model(eqx.Module):
-    """A pump ready to solve: its geometry and the chamber ODE at the bushing micromotion."""
+    """A pump ready to solve: its geometry, the chamber ODE at a fixed micromotion (for
+    :func:`solve_hydraulics`) and the numerical and modelling options (static)."""
 
     pump: Pump
     geometry: Geometry
     hydraulics: Hydraulics
     options: st.SolverOptions = eqx.field(static=True)
+    mechanics_options: MechanicsOptions = eqx.field(static=True, default=MechanicsOptions())
+    coupling_options: cp.CouplingOptions = eqx.field(static=True, default=cp.CouplingOptions())
 
 
 def build_model(
-    pump: Pump, micromotion: Micromotion | None = None, geometry: Geometry | None = None
+    pump: Pump,
+    micromotion: Micromotion | None = None,
+    geometry: Geometry | None = None,
+    mechanics: MechanicsOptions | None = None,
 ) -> Model:
-    """Geometry (or the one given, built for this pump) and chamber ODE of a pump."""
+    """Geometry (or the one given, built for this pump) and chamber ODE of a pump.
+
+    ``micromotion`` fixes the gear centres for :func:`solve_hydraulics` (default: the bushing
+    gap toward suction, concentric journals); :func:`solve` finds them itself. ``mechanics``
+    chooses the torque losses included (default: all).
+    """
     geo = build_geometry(pump) if geometry is None else geometry
     return Model(
         pump=pump,
         geometry=geo,
         hydraulics=hydraulics(pump, geo, micromotion),
         options=st.options_from(pump.numerics),
+        mechanics_options=MechanicsOptions() if mechanics is None else mechanics,
+        coupling_options=cp.coupling_options_from(pump.numerics),
     )
 
 
-def _solve(model: Model, op: OperatingPoint) -> HydraulicResult:
+def _batched(fn, model, op, *extra):
+    fields = jnp.broadcast_arrays(op.speed, op.p_suction, op.p_delivery, op.temperature)
+    shape = fields[0].shape
+    if shape == ():
+        return fn(model, op, *extra)
+    flat = OperatingPoint(*(jnp.reshape(x, (-1,)) for x in fields))
+    axes = (None, 0) + (None,) * len(extra)
+    out = jax.vmap(fn, in_axes=axes)(model, flat, *extra)
+    return jax.tree_util.tree_map(lambda x: jnp.reshape(x, shape + x.shape[1:]), out)
+
+
+def _solve_hydraulics(model: Model, op: OperatingPoint) -> HydraulicResult:
     hyd = model.hydraulics
     sol = st.periodic_steady_state(hyd, op, model.options)
     return steady_result(hyd, op, model.options, sol, model.geometry.sealed_displacement)
 
 
 @eqx.filter_jit
-def solve(model: Model, op: OperatingPoint) -> HydraulicResult:
-    """The hydraulic steady state at ``op``; a batched ``op`` (arrays of equal shape) is
-    vmapped, with the batch axis leading every output."""
-    fields = jnp.broadcast_arrays(op.speed, op.p_suction, op.p_delivery, op.temperature)
-    shape = fields[0].shape
-    if shape == ():
-        return _solve(model, op)
-    flat = OperatingPoint(*(jnp.reshape(x, (-1,)) for x in fields))
-    out = jax.vmap(_solve, in_axes=(None, 0))(model, flat)
-    return jax.tree_util.tree_map(lambda x: jnp.reshape(x, shape + x.shape[1:]), out)
+def solve_hydraulics(model: Model, op: OperatingPoint) -> HydraulicResult:
+    """The hydraulic steady state at ``op`` with the gears held at the model's micromotion; a
+    batched ``op`` (arrays of equal shape) is vmapped, the batch axis leading every output."""
+    return _batched(_solve_hydraulics, model, op)
+
+
+def _solve(model: Model, op: OperatingPoint, ecc0) -> cp.PumpResult:
+    return cp.coupled_steady_state(
+        model.pump,
+        model.geometry,
+        op,
+        model.options,
+        model.mechanics_options,
+        model.coupling_options,
+        ecc0,
+    )
+
+
+@eqx.filter_jit
+def solve(model: Model, op: OperatingPoint, ecc0=None) -> cp.PumpResult:
+    """The coupled steady state at ``op`` (pressures, flows, forces, torques, bearings); a
+    batched ``op`` (arrays of equal shape) is vmapped, the batch axis leading every output.
+
+    ``ecc0`` (2, 2): starting journal eccentricities in m (default
+    :func:`gpjax_pump.coupling.default_start`).
+    """
+    if ecc0 is None:
+        ecc0 = cp.default_start(model.pump)
+    ecc0 = jnp.asarray(ecc0, dtype=jnp.float64)
+    return _batched(_solve, model, op, ecc0)
 
 
 def check_operating_point(
@@ -127,9 +185,68 @@ def simulate(
     p_suction_bar: float = 0.0,
     temperature_degC: float = 40.0,
     model: Model | None = None,
-) -> HydraulicResult:
-    """Steady state at one operating point, gauge pressures in bar (checks the inputs first)."""
+) -> cp.PumpResult:
+    """Coupled steady state at one operating point, gauge pressures in bar (checks the inputs
+    first)."""
     check_operating_point(speed_rpm, p_delivery_bar, p_suction_bar, temperature_degC)
     model = build_model(pump) if model is None else model
     op = operating_point(speed_rpm, p_delivery_bar, p_suction_bar, temperature_degC)
     return solve(model, op)
+
+
+def _xy(v) -> dict:
+    return {"x": float(v[0]), "y": float(v[1])}
+
+
+def _gears(fn) -> dict:
+    return {"driving": fn(0), "driven": fn(1)}
+
+
+def to_engineering(res) -> dict:
+    """The JSON-ready values of one (unbatched) result, engineering units in the keys.
+
+    A :class:`PumpResult` gives the hydraulic keys of
+    :func:`gpjax_pump.hydraulics.results.to_engineering` and the mechanical ones; ``converged``
+    and ``result`` then describe the whole coupled solve. A :class:`HydraulicResult` gives the
+    hydraulic keys only.
+    """
+    if isinstance(res, HydraulicResult):
+        return _hydraulic_engineering(res)
+    out = _hydraulic_engineering(res.hydraulic)
+    m = res.mechanics
+    code = int(res.result)
+    out.pop("converged")
+    out.pop("result")
+    out["newton_iterations"] = out.pop("iterations")
+    mm = 1e-3
+    out.update(
+        {
+            "torque_Nm": float(m.torque),
+            "theoretical_torque_Nm": float(m.theoretical_torque),
+            "hydromechanical_efficiency": float(m.hydromechanical_efficiency),
+            "overall_efficiency": float(m.overall_efficiency),
+            "torque_loss_Nm": {k: float(v) for k, v in m.torque_loss.items()},
+            "gear_force_N": _gears(
+                lambda j: {
+                    **_xy(m.gear_force[j]),
+                    "magnitude": float(jnp.linalg.norm(m.gear_force[j])),
+                }
+            ),
+            "contact_force_N": float(m.contact_force),
+            "eccentricity_ratio": _gears(lambda j: float(m.eccentricity_ratio[j])),
+            "attitude_deg": _gears(lambda j: float(jnp.degrees(m.attitude_angle[j]))),
+            "min_film_mm": _gears(lambda j: float(m.min_film[j]) / mm),
+            "gear_centre_offset_mm": _gears(
+                lambda j: {k: v / mm for k, v in _xy(m.centre_offset[j]).items()}
+            ),
+            "effective_centre_distance_mm": float(m.effective_centre_distance) / mm,
+            "flank_gap_mm": float(m.flank_gap) / mm,
+            "mesh_friction_coefficient": float(m.mesh_friction),
+            "mesh_friction_in_range": bool(m.mesh_friction_valid),
+            "coupling_iterations": int(res.coupling_iterations),
+            "coupling_change_um": float(res.coupling_change) / 1e-6,
+            "converged": bool(code == cp.CONVERGED),
+            "result": cp.RESULT_MESSAGES[code],
+        }
+    )
+    return out

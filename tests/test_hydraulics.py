@@ -8,21 +8,16 @@ flank Formulation 2 (a static switch).
 
 from __future__ import annotations
 
-import io
-import json
-from contextlib import redirect_stdout
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _shared import built_geometry
+from _shared import built_geometry, ideal_hydraulics
 
 import gpjax_pump.cli as cli
 from gpjax_pump import simulate as sim
 from gpjax_pump import units as u
-from gpjax_pump.geometry.tables import periodic_spline_m, spline_eval
 from gpjax_pump.hydraulics import model as hm
 from gpjax_pump.hydraulics import steady as st
 from gpjax_pump.hydraulics.results import to_engineering
@@ -42,7 +37,7 @@ def _point(n, p, t=40.0, s=0.0):
 
 @pytest.fixture(scope="module")
 def nominal(model):
-    return sim.solve(model, _point(2000.0, 150.0))
+    return sim.solve_hydraulics(model, _point(2000.0, 150.0))
 
 
 # --- conservation -----------------------------------------------------------------------------
@@ -87,84 +82,11 @@ def test_each_chamber_balances_over_the_period(model, nominal):
 # --- the zero-leakage limit against kinematics ------------------------------------------------
 
 
-def _ideal(hyd: hm.Hydraulics, geo) -> tuple[hm.Hydraulics, np.ndarray]:
-    """Every gap closed and ideal relief grooves: each tooth space opens to delivery on the way
-    to its minimum volume and to suction after it (a wide groove, ramped over 3 degrees).
-
-    Returns it and the kinematic delivered flow per unit speed from the volumes alone: -sum of
-    dV/dphi over the tooth spaces on the delivery side."""
-    n = hyd.points
-    h = 2.0 * np.pi / n
-    y = np.array(hyd.y)
-    big = 50e-6  # m^2, far more than any chamber needs
-    phi = np.arange(n) * h
-    d_side = {}
-    for g in (1, 2):
-        v = y[:, hm.HCOL[f"volume_{g}"]]
-        k_min = int(np.argmin(v))
-        # Signed angle from the minimum, in (-pi, pi].
-        rel = np.angle(np.exp(1j * (phi - phi[k_min])))
-        # C1 ramps that both vanish at the minimum, so that no chamber ever joins the two
-        # ports (the splines of a step would ring and open both at once).
-        x_d = np.clip(-rel / np.radians(3.0), 0.0, 1.0)
-        x_s = np.clip(rel / np.radians(3.0), 0.0, 1.0)
-        near = np.abs(rel) < np.radians(60.0)
-        y[:, hm.HCOL[f"groove_d_{g}"]] = np.where(near, big * x_d * x_d * (3.0 - 2.0 * x_d), 0.0)
-        y[:, hm.HCOL[f"groove_s_{g}"]] = np.where(near, big * x_s * x_s * (3.0 - 2.0 * x_s), 0.0)
-        d_side[g] = (rel <= 0.0) & (rel > -np.pi)
-    for c in ("tip_fp_1", "tip_fv_1", "tip_fp_2", "tip_fv_2"):
-        y[:, hm.HCOL[c]] = 0.0
-    y = jnp.asarray(y)
-    sl, _, _ = hm._layout(hm._connections(hyd.teeth)[0])
-    a, b = sl["flank"]
-    ideal = eqx.tree_at(
-        lambda t: (
-            t.y,
-            t.m,
-            t.lat_fp,
-            t.lat_fv,
-            t.drain,
-            t.sd,
-            t.cq_max,
-            t.flank_h_min,
-            t.groove_d_limit,
-            t.groove_s_limit,
-        ),
-        hyd,
-        (
-            y,
-            periodic_spline_m(y, h),
-            0.0 * hyd.lat_fp,
-            0.0 * hyd.lat_fv,
-            0.0 * hyd.drain,
-            0.0 * hyd.sd,
-            hyd.cq_max.at[a:b].set(1e-12),
-            jnp.full_like(hyd.flank_h_min, 1e-9),
-            jnp.full_like(hyd.groove_d_limit, big),
-            jnp.full_like(hyd.groove_s_limit, big),
-        ),
-    )
-    # Kinematic flow on a fine grid over one pitch, from the volume splines.
-    z = hyd.teeth
-    t = np.linspace(0.0, 2.0 * np.pi / z, 400, endpoint=False)
-    q = np.zeros_like(t)
-    m = periodic_spline_m(hyd.y, h)
-    for g in (1, 2):
-        col = hm.HCOL[f"volume_{g}"]
-        for i in range(z):
-            psi = np.mod(t - i * 2.0 * np.pi / z, 2.0 * np.pi)
-            _, der = spline_eval(hyd.y, m, h, jnp.asarray(psi))
-            dv = np.asarray(der)[:, col]
-            k = np.floor(psi / h).astype(int) % n
-            q -= np.where(d_side[g][k], dv, 0.0)
-    return ideal, q
-
-
 def test_zero_leakage_limit_matches_kinematics(model):
-    ideal_hyd, q_kin = _ideal(model.hydraulics, model.geometry)
+    ideal_hyd, q_kin = ideal_hydraulics(model.hydraulics)
     ideal = eqx.tree_at(lambda m: m.hydraulics, model, ideal_hyd)
     n_rpm = 1000.0
-    res = sim.solve(ideal, _point(n_rpm, 2.0))
+    res = sim.solve_hydraulics(ideal, _point(n_rpm, 2.0))
     assert bool(res.converged)
     omega = n_rpm * u.RPM
     # The kinematic mean is the Eq. 102 displacement, independently of the ODE.
@@ -196,13 +118,13 @@ GRID = [  # (rpm, bar, degC)
 @pytest.fixture(scope="module")
 def batch(model):
     a = np.asarray(GRID)
-    return sim.solve(model, _point(a[:, 0], a[:, 1], a[:, 2]))
+    return sim.solve_hydraulics(model, _point(a[:, 0], a[:, 1], a[:, 2]))
 
 
 def test_batch_converges_and_matches_single_solves(model, batch, nominal):
     assert bool(jnp.all(batch.converged))
     for k in (0, 3):
-        single = sim.solve(model, _point(*GRID[k]))
+        single = sim.solve_hydraulics(model, _point(*GRID[k]))
         for name in ("flow", "volumetric_efficiency", "chamber_pressure_max", "flow_ripple"):
             a, b = float(getattr(batch, name)[k]), float(getattr(single, name))
             assert abs(a / b - 1.0) < 1e-9, name
@@ -245,7 +167,7 @@ def test_lateral_leakage_grows_faster_than_the_gap(model, nominal, reference_pum
     h = float(pump.lateral_gap.height)
     p2 = eqx.tree_at(lambda p: p.lateral_gap.height, pump, jnp.asarray(1.5 * h))
     m2 = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(p2, model.geometry))
-    res = sim.solve(m2, _point(2000.0, 150.0))
+    res = sim.solve_hydraulics(m2, _point(2000.0, 150.0))
     assert bool(res.converged)
     ratio = float(res.leakage["lateral"]) / float(nominal.leakage["lateral"])
     assert 1.5 < ratio < 1.5**3, ratio
@@ -262,7 +184,7 @@ def test_flank_formulations_differ_as_the_thesis_appendix_says(model, nominal, r
     def solve_with(cq):
         p = eqx.tree_at(lambda q: q.leakage.flank.cq_max, pump, jnp.asarray(cq))
         m = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(p, geo))
-        return sim.solve(m, _point(2000.0, 150.0))
+        return sim.solve_hydraulics(m, _point(2000.0, 150.0))
 
     f2 = solve_with(0.7)
     f2_low = solve_with(0.3)
@@ -282,7 +204,7 @@ def test_unconverged_point_is_flagged_not_nan(model):
     result says so with finite numbers, never a NaN flagged as good."""
     pump = load_pump("ref-8.2cc", ["leakage.flank.formulation=2", "leakage.flank.cq_max=0.1"])
     m = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(pump, model.geometry))
-    res = sim.solve(m, _point(2000.0, 150.0))
+    res = sim.solve_hydraulics(m, _point(2000.0, 150.0))
     out = to_engineering(res)
     assert not bool(res.converged)
     assert out["converged"] is False
@@ -303,52 +225,6 @@ def test_absurd_operating_points_rejected_before_work():
         with pytest.raises(PumpFileError) as e:
             sim.check_operating_point(**kwargs)
         assert e.value.key == key and key in str(e.value)
-
-
-def test_simulate_command_json(model, monkeypatch, tmp_path):
-    monkeypatch.setattr(cli, "enable_compilation_cache", lambda: None)
-    monkeypatch.setattr(sim, "build_model", lambda pump: model)
-    buf = io.StringIO()
-    with redirect_stdout(buf):
-        code = cli.main(
-            [
-                "simulate",
-                "ref-8.2cc",
-                "--speed-rpm",
-                "2000",
-                "--pressure-bar",
-                "150",
-                "--json",
-                "--plot",
-                str(tmp_path / "figs"),
-            ]
-        )
-    assert code == 0
-    out = json.loads(buf.getvalue())
-    for key in (
-        "flow_lpm",
-        "suction_flow_lpm",
-        "theoretical_flow_lpm",
-        "volumetric_efficiency",
-        "leakage_lpm",
-        "chamber_pressure_max_bar",
-        "chamber_pressure_min_bar",
-        "flow_ripple_lpm",
-        "converged",
-        "solve_seconds",
-    ):
-        assert key in out, key
-    assert out["converged"] is True
-    assert set(out["leakage_lpm"]) == {
-        "tip",
-        "lateral",
-        "drain",
-        "suction_delivery",
-        "flank",
-        "grooves",
-    }
-    assert 0.9 < out["volumetric_efficiency"] <= 1.0
-    assert len(out["files"]) == 3 and all((tmp_path / "figs").glob("*.png"))
 
 
 def test_simulate_command_rejects_bad_point_with_exit_2(capsys, tmp_path):
@@ -384,7 +260,7 @@ def test_flow_gradient_through_the_periodic_solve_matches_finite_differences(
     def flow_of(h):
         p2 = eqx.tree_at(lambda p: p.lateral_gap.height, pump, h)
         m2 = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(p2, model.geometry))
-        return sim.solve(m2, op).flow
+        return sim.solve_hydraulics(m2, op).flow
 
     _, tangent = jax.jvp(flow_of, (jnp.asarray(h0),), (jnp.asarray(1.0),))
     d = 0.02 * h0

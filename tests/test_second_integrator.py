@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 from gpjax_pump import units as u
 from gpjax_pump.hydraulics import steady as st
 from gpjax_pump.hydraulics import transient as tr
-from gpjax_pump.simulate import build_model, operating_point, solve
+from gpjax_pump.simulate import build_model, operating_point, solve_hydraulics
 
 POINTS = {
     "2000rpm-150bar-40C": (2000.0, 150.0, 0.0, 40.0),
@@ -45,7 +45,7 @@ def solved(model):
     out = {}
     for key, args in POINTS.items():
         op = operating_point(*args)
-        res = solve(model, op)
+        res = solve_hydraulics(model, op)
         assert bool(res.converged), (key, float(res.solution.residual))
         out[key] = (op, res)
     return out

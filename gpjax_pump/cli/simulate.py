@@ -1,10 +1,11 @@
-"""``gpjax-pump simulate PUMP``: the hydraulic steady state at one operating point.
+"""``gpjax-pump simulate PUMP``: the coupled steady state at one operating point.
 
 Builds the pump's geometry and solves the periodic steady state of the chamber pressures
-(:mod:`gpjax_pump.simulate`), then prints the delivered and theoretical flow, the volumetric
-efficiency, the leakage by path, the chamber pressure extremes and the flow ripple. Pressures on
-the command line are gauge, in bar. The operating point is checked before any work; figures are
-written whole or not at all.
+together with the gear forces and the journal-bearing eccentricities (:mod:`gpjax_pump.simulate`),
+then prints the delivered and theoretical flow, the volumetric efficiency, the leakage by path,
+the chamber pressure extremes, the flow ripple, the shaft torque, the efficiencies, the torque
+losses, the gear forces and the bearing state. Pressures on the command line are gauge, in bar.
+The operating point is checked before any work; figures are written whole or not at all.
 """
 
 from __future__ import annotations
@@ -24,10 +25,13 @@ __all__ = ["register", "run"]
 def register(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "simulate",
-        help="solve one operating point: flow, volumetric efficiency, leakages, pressures",
-        description="Solve the periodic steady state of a pump (name or file) at one "
-        "operating point and report flows, volumetric efficiency, leakage by path, chamber "
-        "pressure extremes and flow ripple. Pressures are gauge. The first run in a process "
+        help="solve one operating point: flow, torque, efficiencies, leakages, forces, bearings",
+        description="Solve the coupled steady state of a pump (name or file) at one "
+        "operating point (chamber pressures, gear forces and journal-bearing eccentricities "
+        "together) and report flows, volumetric, hydro-mechanical and overall efficiency, "
+        "shaft torque and its losses, leakage by path, gear forces, bearing eccentricities, "
+        "chamber pressure extremes and flow ripple. Pressures are gauge. The first run in a "
+        "process "
         "compiles for a minute or two (the persistent cache shortens later runs). A point that "
         "does not converge is reported with converged = false and exit code 1.",
     )
@@ -47,7 +51,8 @@ def register(subparsers) -> argparse.ArgumentParser:
         "--plot",
         metavar="DIR",
         default=None,
-        help="draw chamber pressures, flow ripple and leakage breakdown as PNG files into DIR",
+        help="draw chamber pressures, flow ripple, leakage breakdown, gear forces over a pitch "
+        "and the bearing loci as PNG files into DIR",
     )
     parser.set_defaults(handler=run)
     return parser
@@ -55,7 +60,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from .. import simulate as sim
-    from ..hydraulics.results import to_engineering
+    from ..bearings import JournalBearing
 
     plot_dir = _output_dir("--plot", args.plot)[0] if args.plot else None
     sim.check_operating_point(
@@ -68,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     model = sim.build_model(pump)
     build_seconds = time.perf_counter() - t0
     if not args.json:
-        info("solving the periodic steady state ...")
+        info("solving the coupled steady state (pressures, forces, bearings) ...")
     op = sim.operating_point(
         args.speed_rpm, args.pressure_bar, args.suction_bar, args.temperature_c
     )
@@ -76,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     res = sim.solve(model, op)
     res.flow.block_until_ready()
     solve_seconds = time.perf_counter() - t1
-    values = to_engineering(res)
+    values = sim.to_engineering(res)
     files = []
     if plot_dir is not None:
         from ..plots.simulate import simulate_figures
@@ -87,7 +92,13 @@ def run(args: argparse.Namespace) -> int:
         )
         plot_dir.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=plot_dir, prefix=".simulate-") as tmp:
-            made = simulate_figures(res, tmp, teeth=pump.gears.teeth, title=title)
+            made = simulate_figures(
+                res,
+                tmp,
+                teeth=pump.gears.teeth,
+                title=title,
+                bearing=JournalBearing.from_spec(pump.bearings),
+            )
             for path in made:
                 target = plot_dir / Path(path).name
                 shutil.move(str(path), target)
@@ -118,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
             (
                 "converged",
                 f"{v['converged']} ({v['result']}, residual {v['residual_bar']:.2e} bar, "
-                f"{v['iterations']} Newton iterations)",
+                f"{v['newton_iterations']} Newton iterations, {v['coupling_iterations']} "
+                "coupling iterations)",
             ),
             ("delivered flow", f"{v['flow_lpm']:.4f} L/min (suction {v['suction_flow_lpm']:.4f})"),
             ("theoretical flow", f"{v['theoretical_flow_lpm']:.4f} L/min"),
@@ -130,6 +142,36 @@ def run(args: argparse.Namespace) -> int:
             ),
         ]
         rows += [(f"leakage {k}", f"{x:.4f} L/min") for k, x in v["leakage_lpm"].items()]
+        rows += [
+            (
+                "shaft torque",
+                f"{v['torque_Nm']:.3f} N m (theoretical {v['theoretical_torque_Nm']:.3f})",
+            ),
+            (
+                "efficiency",
+                f"hydro-mechanical {v['hydromechanical_efficiency']:.4f}, "
+                f"overall {v['overall_efficiency']:.4f}",
+            ),
+        ]
+        rows += [(f"torque loss {k}", f"{x:.4f} N m") for k, x in v["torque_loss_Nm"].items()]
+        for gear in ("driving", "driven"):
+            f = v["gear_force_N"][gear]
+            o = v["gear_centre_offset_mm"][gear]
+            rows.append(
+                (
+                    f"{gear} gear",
+                    f"force ({f['x']:.0f}, {f['y']:.0f}) N, |F| {f['magnitude']:.0f} N; "
+                    f"eps {v['eccentricity_ratio'][gear]:.3f}, centre offset "
+                    f"({o['x'] * 1e3:.1f}, {o['y'] * 1e3:.1f}) um",
+                )
+            )
+        rows.append(
+            (
+                "mesh",
+                f"centre distance {v['effective_centre_distance_mm']:.4f} mm, flank gap "
+                f"{v['flank_gap_mm'] * 1e3:.1f} um, contact force {v['contact_force_N']:.0f} N",
+            )
+        )
         rows.append(("time", f"geometry {build_seconds:.1f} s, solve {solve_seconds:.2f} s"))
         rows += [("figure", f) for f in files]
         width = max(len(r[0]) for r in rows)

@@ -65,13 +65,15 @@ _smin = smooth.smin
 
 class TipGap(eqx.Module):
     """The gap over one tooth tip: mean height h, length l (both m), and its Poiseuille and
-    Couette factors fhtip_p = L h^3 / (12 l) and fhtip_v = r_a h L / 2 (Eq. 77)."""
+    Couette factors fhtip_p = L h^3 / (12 l) and fhtip_v = r_a h L / 2 (Eq. 77); ``present``
+    is the smooth 0..1 factor that fades the path out as the tip leaves the wall."""
 
     height: Array
     length: Array
     covered: Array
     fp: Array
     fv: Array
+    present: Array
 
 
 def tip_gap(bore: CircularBore, offset, tip_lo, tip_hi, r_a, width, closed_below, floor_frac):
@@ -107,7 +109,7 @@ def tip_gap(bore: CircularBore, offset, tip_lo, tip_hi, r_a, width, closed_below
     present = smoothstep(2.0 * length / (0.25 * l_max) - 1.0)
     fp = present * width * h**3 / (12.0 * l_eff)
     fv = present * r_a * h * width / 2.0
-    return TipGap(height=h, length=length, covered=span, fp=fp, fv=fv)
+    return TipGap(height=h, length=length, covered=span, fp=fp, fv=fv, present=present)
 
 
 class LateralFactors(eqx.Module):

@@ -127,29 +127,41 @@ def effective_centre_distance(pump: Pump, mm: Micromotion):
     return jnp.linalg.norm(d)
 
 
-def _tip_columns(pump: Pump, geo: Geometry, mm: Micromotion, centre_distance):
-    """Tip-gap factors of the reference tips of both gears over the table grid."""
+def tip_gaps(pump: Pump, geo: Geometry, mm: Micromotion, centre_distance, psi):
+    """Tip gaps of the tooth between chambers i and i + 1 of each gear, for the reference
+    chambers at the angles ``psi`` (any shape): a :class:`gaps.TipGap` per gear, shaped as psi."""
     z = pump.gears.teeth
     alpha = 2.0 * np.pi / z
-    n = geo.tables.points
-    psi = jnp.arange(n) * (2.0 * np.pi / n)
     gap1 = backlash_takeup(pump.gears, centre_distance)
     h_tip = geo.tip_half_angle
     b1, b2 = geo.bores
     width = pump.gears.width
     closed = pump.leakage.tip.closed_below
     frac = pump.leakage.tip.min_length_fraction
+    psi = jnp.asarray(psi)
+    flat = jnp.reshape(psi, (-1,))
     # Gear 1: tooth R of V_1,1 (between chambers 1 and 2); gear 2: tooth T' of V_2,1.
-    ax1 = 0.5 * np.pi - alpha + psi + gap1
-    ax2 = -0.5 * np.pi + np.pi / z + alpha - psi
+    ax1 = 0.5 * np.pi - alpha + flat + gap1
+    ax2 = -0.5 * np.pi + np.pi / z + alpha - flat
 
     def one(bore, offset, ax):
-        t = gaps.tip_gap(bore, offset, ax - h_tip, ax + h_tip, geo.r_a, width, closed, frac)
-        return t.fp, t.fv, t.height
+        return gaps.tip_gap(bore, offset, ax - h_tip, ax + h_tip, geo.r_a, width, closed, frac)
 
     t1 = jax.vmap(lambda a: one(b1, mm.offset_1, a))(ax1)
     t2 = jax.vmap(lambda a: one(b2, mm.offset_2, a))(ax2)
-    return jnp.stack([t1[0], t1[1], t2[0], t2[1], t1[2], t2[2]], axis=1)
+
+    def shaped(t):
+        return jax.tree_util.tree_map(lambda x: jnp.reshape(x, psi.shape), t)
+
+    return shaped(t1), shaped(t2)
+
+
+def _tip_columns(pump: Pump, geo: Geometry, mm: Micromotion, centre_distance):
+    """Tip-gap factors of the reference tips of both gears over the table grid."""
+    n = geo.tables.points
+    psi = jnp.arange(n) * (2.0 * np.pi / n)
+    t1, t2 = tip_gaps(pump, geo, mm, centre_distance, psi)
+    return jnp.stack([t1.fp, t1.fv, t2.fp, t2.fv, t1.height, t2.height], axis=1)
 
 
 def _connections(z: int):

@@ -201,7 +201,7 @@ class PeriodicSolution(eqx.Module):
         return self.result == CONVERGED
 
 
-def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start):
+def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start, warmup):
     """Newton on R(s) = P(s) - S s, globalised: a trial state that does not lower the residual
     is pulled back toward the last accepted state (step halved), and after three halvings the
     solver takes a plain relaxation pitch s + S^T R instead (which always makes progress on the
@@ -219,7 +219,7 @@ def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start):
 
     # A few plain pitches first (s <- S^T P(s), the transient relabelled): they settle the fast
     # chamber modes the initial guess gets wrong, from where Newton converges in a few steps.
-    s_start = jax.lax.fori_loop(0, opts.warmup, relax, s_start)
+    s_start = jax.lax.fori_loop(0, warmup, relax, s_start)
     n = 2 * z + 2
 
     def cond(c):
@@ -272,16 +272,16 @@ def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start):
 
 
 @eqx.filter_custom_jvp
-def _solve(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, p_start):
-    p, res, k, _, sres = _newton(hyd, op, opts, p_start)
+def _solve(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, p_start, warmup):
+    p, res, k, _, sres = _newton(hyd, op, opts, p_start, warmup)
     return p, jnp.stack([res, k.astype(float), sres])
 
 
 @_solve.def_jvp
 def _solve_jvp(primals, tangents):
-    hyd, op, opts, p_start = primals
-    t_hyd, t_op, _, _ = tangents
-    p, stats = _solve(hyd, op, opts, p_start)
+    hyd, op, opts, p_start, warmup = primals
+    t_hyd, t_op = tangents[0], tangents[1]
+    p, stats = _solve(hyd, op, opts, p_start, warmup)
     z = hyd.teeth
     S = jnp.asarray(shift_matrix(z))
     p_stop = jax.lax.stop_gradient(p)
@@ -303,12 +303,18 @@ def _solve_jvp(primals, tangents):
 
 
 def periodic_steady_state(
-    hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, p_start=None
+    hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, p_start=None, warmup=None
 ) -> PeriodicSolution:
-    """Solve the periodic orbit at one operating point (jit- and vmap-able)."""
+    """Solve the periodic orbit at one operating point (jit- and vmap-able).
+
+    ``p_start``: gauge pressures (Pa) to start from (default: :func:`initial_guess`);
+    ``warmup``: relaxation pitches before Newton (default ``opts.warmup``; may be traced, so
+    that a warm-started solve inside a loop can skip them without a second compilation).
+    """
     w = hyd.oil.vapour_floor
     p_start = initial_guess(hyd, op) if p_start is None else to_log(p_start, w)
-    s, stats = _solve(hyd, op, opts, p_start)
+    warmup = jnp.asarray(opts.warmup if warmup is None else warmup, dtype=jnp.int32)
+    s, stats = _solve(hyd, op, opts, p_start, warmup)
     p = from_log(s, w)
     res, k, sres = stats[0], stats[1].astype(int), stats[2]
     finite = jnp.all(jnp.isfinite(p)) & jnp.isfinite(res)

@@ -1,0 +1,299 @@
+"""The coupled steady state: chamber pressures, gear forces and journal bearings together.
+
+The eccentricities of the gears in their bearings set the tip gaps, the effective centre
+distance, the flank gap and the backlash take-up; those set the pressures, and the pressures
+load the bearings. The thesis breaks this algebraic loop with delay blocks and lets the
+transient settle (about five pitch periods, with no convergence test). Here the loop is a fixed
+point of the four eccentricity components e = (e_x1, e_y1, e_x2, e_y2),
+
+    e = G(e) = bearings(mean gear forces(periodic orbit(micromotion(e)))),
+
+iterated until the largest change is below ``numerics.coupling_tol_um``. Every evaluation of G
+is a full periodic steady state (:mod:`.hydraulics.steady`), warm-started from the previous
+orbit, so after the first one Newton needs one or two pitches.
+
+Gradients do not unroll the iterations: at the fixed point, de = (I - dG/de)^-1 dG/dtheta dtheta
+(a custom JVP; the 4 x 4 Jacobian and the parameter tangent come from one batched forward pass
+through G, whose own periodic solve is differentiated implicitly as well).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from . import bearings as jb
+from .geometry.build import Geometry
+from .hydraulics import steady as st
+from .hydraulics.model import Micromotion, OperatingPoint, hydraulics
+from .hydraulics.results import HydraulicResult, steady_result
+from .mechanics.balance import MechanicsOptions, MechanicsResult, balance
+from .pump.model import Pump
+
+Array = jax.Array
+
+# Result codes of the coupled solve. 0-2 are the hydraulic solve's own (steady.RESULT_MESSAGES).
+CONVERGED = st.CONVERGED
+COUPLING_MAX_ITERATIONS = 3
+BEARING_OVERLOADED = 4
+RESULT_MESSAGES = {
+    **st.RESULT_MESSAGES,
+    COUPLING_MAX_ITERATIONS: "the eccentricity coupling did not converge in the iterations allowed",
+    BEARING_OVERLOADED: "a journal bearing cannot carry its load (eccentricity ratio above "
+    "eps_max)",
+}
+
+
+class CouplingOptions(eqx.Module):
+    """Convergence of the eccentricity fixed point (from ``pump.numerics`` by default)."""
+
+    tol: float = eqx.field(static=True, default=1e-8)  # m, on the largest component change
+    max_iter: int = eqx.field(static=True, default=20)
+
+
+def coupling_options_from(numerics) -> CouplingOptions:
+    return CouplingOptions(
+        tol=float(numerics.coupling_tol), max_iter=int(numerics.coupling_max_iter)
+    )
+
+
+class PumpResult(eqx.Module):
+    """The coupled steady state at one operating point (SI; batch axes lead when vmapped).
+
+    Attributes:
+        hydraulic: pressures, flows and leakages (a ``HydraulicResult``).
+        mechanics: forces, torques, losses and bearings (a ``MechanicsResult``).
+        eccentricity: journal centre minus bushing centre of each gear, (2, 2) (m).
+        coupling_iterations: evaluations of G until the change fell below the tolerance.
+        coupling_change: the largest eccentricity change of the last iteration (m).
+        result: a code of :data:`RESULT_MESSAGES` (0 when everything converged).
+    """
+
+    hydraulic: HydraulicResult
+    mechanics: MechanicsResult
+    eccentricity: Array
+    coupling_iterations: Array
+    coupling_change: Array
+    result: Array
+
+    @property
+    def converged(self):
+        return self.result == CONVERGED
+
+    @property
+    def flow(self):
+        return self.hydraulic.flow
+
+    @property
+    def volumetric_efficiency(self):
+        return self.hydraulic.volumetric_efficiency
+
+    @property
+    def torque(self):
+        return self.mechanics.torque
+
+    @property
+    def hydromechanical_efficiency(self):
+        return self.mechanics.hydromechanical_efficiency
+
+    @property
+    def overall_efficiency(self):
+        return self.mechanics.overall_efficiency
+
+
+def micromotion(pump: Pump, ecc) -> Micromotion:
+    """Gear centres from the bearing eccentricities ``ecc`` (2, 2): bushing gap toward suction
+    plus each journal's offset in its bushing (thesis Eq. 61)."""
+    g = pump.housing.bushing_gap
+    push = jnp.stack([-g, jnp.zeros_like(g)])
+    return Micromotion(offset_1=push + ecc[0], offset_2=push + ecc[1])
+
+
+def _evaluate(pump, geo, op, ecc, p_start, warmup, hopts, mopts):
+    """One evaluation of G at the eccentricities ``ecc``: the orbit at their micromotion, its
+    hydraulic and mechanical results, and the eccentricities the bearings answer with."""
+    mm = micromotion(pump, ecc)
+    hyd = hydraulics(pump, geo, mm)
+    sol = st.periodic_steady_state(hyd, op, hopts, p_start=p_start, warmup=warmup)
+    hres = steady_result(hyd, op, hopts, sol, geo.sealed_displacement)
+    mech = balance(pump, geo, hyd, op, hres.pitch_pressures, mm, hres.flow, mopts)
+    return mech.bearing_offset, hres, mech
+
+
+def _anderson(g_hist, f_hist, count, g, f, m):
+    """Anderson-accelerated next iterate from the last ``m`` (G(e), G(e) - e) pairs.
+
+    The map is close to linear and contracts by about a quarter per plain iteration; mixing
+    the last few iterates (Anderson's type II, the least-squares combination of residual
+    differences) removes the slow modes, so the loop converges in a few evaluations of G.
+    """
+    g_hist = jnp.roll(g_hist, -1, axis=0).at[-1].set(g)
+    f_hist = jnp.roll(f_hist, -1, axis=0).at[-1].set(f)
+    d_f = (f_hist[1:] - f_hist[:-1]).T  # (4, m)
+    d_g = (g_hist[1:] - g_hist[:-1]).T
+    used = (jnp.arange(m) >= m - jnp.minimum(count, m)).astype(f.dtype)  # valid differences
+    d_f = d_f * used
+    d_g = d_g * used
+    a = d_f.T @ d_f
+    scale = jnp.maximum(jnp.trace(a), 1e-300)
+    a = a + (1e-10 * scale) * jnp.eye(m) + jnp.diag(1.0 - used)
+    gamma = jnp.linalg.solve(a, d_f.T @ f) * used
+    return g - d_g @ gamma, g_hist, f_hist
+
+
+def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
+    """Fixed-point iteration of G from ``ecc0`` with Anderson mixing.
+
+    Returns the eccentricities of the last evaluation, its results, and (iterations, change,
+    hydraulic result code). The last evaluation is the answer: its eccentricities differ from
+    the bearings' answer to them by less than the tolerance.
+    """
+    hyd0 = hydraulics(pump, geo, micromotion(pump, ecc0))
+    p_first = st.from_log(st.initial_guess(hyd0, op), hyd0.oil.vapour_floor)
+    c_max = 0.999 * pump.bearings.radial_clearance
+    shapes = jax.eval_shape(lambda: _evaluate(pump, geo, op, ecc0, p_first, 0, hopts, mopts)[1:])
+    empty = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype), shapes)
+
+    def cond(c):
+        k, _, _, change, code, _, _, _, _ = c
+        return (k < copts.max_iter) & (change > copts.tol) & (code == st.CONVERGED)
+
+    def body(c):
+        k, ecc, p0, _, _, g_hist, f_hist, _, _ = c
+        warm = jnp.where(k == 0, hopts.warmup, 0)
+        g, hres, mech = _evaluate(pump, geo, op, ecc, p0, warm, hopts, mopts)
+        f = (g - ecc).reshape(4)
+        change = jnp.max(jnp.abs(f))
+        code = hres.solution.result
+        nxt, g_hist, f_hist = _anderson(g_hist, f_hist, k, g.reshape(4), f, memory)
+        # An extrapolated journal centre stays inside its clearance.
+        nxt = nxt.reshape(2, 2)
+        r = jnp.linalg.norm(nxt, axis=1, keepdims=True)
+        nxt = nxt * jnp.minimum(1.0, c_max / jnp.maximum(r, 1e-30))
+        # Converged (or failed): stay at the evaluated point, whose results are the answer.
+        ok = code == st.CONVERGED
+        ecc_new = jnp.where(ok & (change > copts.tol), nxt, ecc)
+        p_new = jnp.where(ok, hres.solution.p0, p0)
+        change = jnp.where(ok, change, jnp.inf)
+        return k + 1, ecc_new, p_new, change, code, g_hist, f_hist, hres, mech
+
+    hist = jnp.zeros((memory + 1, 4))
+    init = (
+        jnp.asarray(0),
+        ecc0,
+        p_first,
+        jnp.asarray(jnp.inf),
+        jnp.asarray(st.CONVERGED),
+        hist,
+        hist,
+        *empty,
+    )
+    k, ecc, _, change, code, _, _, hres, mech = jax.lax.while_loop(cond, body, init)
+    return ecc, hres, mech, (k, change, code)
+
+
+@eqx.filter_custom_jvp
+def _coupled(pump, geo, op, ecc0, hopts, mopts, copts):
+    return _iterate(pump, geo, op, ecc0, hopts, mopts, copts)
+
+
+def _is_float(x):
+    return jnp.issubdtype(jnp.result_type(x), jnp.inexact)
+
+
+@_coupled.def_jvp
+def _coupled_jvp(primals, tangents):
+    """Tangent of the fixed point: de = (I - dG/de)^-1 dG/dtheta, and of every output,
+    d out = dout/dtheta + dout/de de, from forward passes through an evaluation at the answer
+    (the four unit eccentricities, and the parameters' direction)."""
+    pump, geo, op, ecc0, hopts, mopts, copts = primals
+    out = _coupled(pump, geo, op, ecc0, hopts, mopts, copts)
+    ecc, hres = out[0], out[1]
+    ecc_s = jax.lax.stop_gradient(ecc)
+    p0_s = jax.lax.stop_gradient(hres.solution.p0)
+
+    # Differentiate through the floating-point leaves only (integer leaves have no tangent).
+    theta = (pump, geo, op)
+    diff, rest = eqx.partition(theta, eqx.is_inexact_array)
+
+    def tangent_of(t, d):
+        if t is None:  # no tangent for this argument at all
+            return jax.tree_util.tree_map(jnp.zeros_like, d)
+        return jax.tree_util.tree_map(
+            lambda ti, x: None if x is None else (jnp.zeros_like(x) if ti is None else ti),
+            t,
+            d,
+            is_leaf=lambda v: v is None,
+        )
+
+    t_theta = tuple(tangent_of(t, d) for t, d in zip(tangents[:3], diff, strict=True))
+
+    def F(e, d):
+        pu, ge, o = eqx.combine(d, rest)
+        g, h, m = _evaluate(pu, ge, o, e, p0_s, 0, hopts, mopts)
+        # Integer leaves (codes, counts) carry no tangent: keep only the floats.
+        return g, eqx.filter((h, m), _is_float)
+
+    # dG/de from the four unit eccentricities, in one batched pass that does not depend on the
+    # parameters' tangent (so a Jacobian over several parameters computes it once), then the
+    # parameters' own direction.
+    zero_d = jax.tree_util.tree_map(jnp.zeros_like, t_theta)
+
+    def along_e(te):
+        return jax.jvp(F, (ecc_s, diff), (te, zero_d))[1]
+
+    d_g_e, d_out_e = jax.vmap(along_e)(jnp.eye(4).reshape(4, 2, 2))
+    d_g_t, d_out_t = jax.jvp(F, (ecc_s, diff), (jnp.zeros((2, 2)), t_theta))[1]
+    J = d_g_e.reshape(4, 4).T  # column j: dG / de_j
+    de = jnp.linalg.solve(jnp.eye(4) - J, d_g_t.reshape(4))
+    t_out = jax.tree_util.tree_map(
+        lambda dt, de_out: dt + jnp.tensordot(de, de_out, axes=1), d_out_t, d_out_e
+    )
+    t_hres, t_mech = eqx.combine(t_out, jax.tree_util.tree_map(lambda _: None, (hres, out[2])))
+    t_stats = (None, jnp.zeros_like(out[3][1]), None)
+    return out, (de.reshape(2, 2), t_hres, t_mech, t_stats)
+
+
+def default_start(pump: Pump):
+    """Both journals 0.85 of their clearance toward suction (-x)."""
+    c = pump.bearings.radial_clearance
+    return jnp.stack([jnp.stack([-0.85 * c, 0.0 * c])] * 2)
+
+
+def coupled_steady_state(
+    pump: Pump,
+    geo: Geometry,
+    op: OperatingPoint,
+    hopts: st.SolverOptions,
+    mopts: MechanicsOptions,
+    copts: CouplingOptions,
+    ecc0=None,
+) -> PumpResult:
+    """The coupled steady state at one operating point (jit-, vmap- and differentiable).
+
+    ``ecc0`` (2, 2): the starting eccentricities (default: both journals at 0.85 of their
+    clearance toward suction, where the pressure pushes them; from there the reference pumps
+    converge in about four evaluations of G, from concentric journals in five or six).
+    """
+    ecc0 = default_start(pump) if ecc0 is None else jnp.asarray(ecc0, dtype=jnp.float64)
+    ecc, hres, mech, (k, change, code) = _coupled(pump, geo, op, ecc0, hopts, mopts, copts)
+    overloaded = jnp.any(mech.bearing_result == jb.OVERLOADED)
+    hyd_code = code
+    result = jnp.where(
+        hyd_code != st.CONVERGED,
+        hyd_code,
+        jnp.where(
+            change > copts.tol,
+            COUPLING_MAX_ITERATIONS,
+            jnp.where(overloaded, BEARING_OVERLOADED, CONVERGED),
+        ),
+    )
+    return PumpResult(
+        hydraulic=hres,
+        mechanics=mech,
+        eccentricity=ecc,
+        coupling_iterations=k,
+        coupling_change=change,
+        result=result.astype(jnp.int32),
+    )
