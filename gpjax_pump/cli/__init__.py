@@ -33,7 +33,17 @@ from .common import (
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 # The command modules, in the order ``--help`` lists them. Extend this tuple to add one.
-COMMANDS: tuple[str, ...] = ("pumps", "check", "oil", "bearing", "geometry", "simulate")
+COMMANDS: tuple[str, ...] = (
+    "pumps",
+    "check",
+    "oil",
+    "bearing",
+    "geometry",
+    "simulate",
+    "sweep",
+    "bench",
+    "calibrate",
+)
 
 _EPILOG = (
     "Pressures are gauge (bar) unless named _abs. Exit codes: 0 ok, 2 bad input, 1 other "

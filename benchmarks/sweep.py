@@ -1,0 +1,206 @@
+"""B2 and B4 of the performance guide: a performance map, and compile time with the cache.
+
+    .venv/bin/python benchmarks/sweep.py [--quick]
+
+- **B2** (in this process): the 60-point map of ref-8.2cc (1000..3500 rpm step 500 x 50..250 bar
+  step 50 x 30, 60 degC) solved by :func:`gpjax_pump.sweep.sweep` (one vmapped chunk over the
+  devices) against a Python loop over the jitted single-point :func:`gpjax_pump.simulate.solve`,
+  each timed after its compilation (a first call of the same shape, not timed). The two tables
+  are compared (max relative difference of the flow). ``--quick``: 2 x 2 x 1 points.
+- **B4** (fresh subprocesses): ``gpjax-pump sweep`` of a small grid in chunks of equal size,
+  twice with the same empty persistent cache (``GPJAX_PUMP_CACHE_DIR`` in a temporary folder):
+  cold, then warm. A chunk after the first is pure computation, so the first chunk's excess
+  over it is the solve's compilation (cold) or its load from the cache (warm); the time to
+  start computing is the process's wall time less the chunks' computation (start-up, imports,
+  geometry build, compilation or cache load). ``--quick``: 2 points in chunks of 1.
+
+Progress goes to stderr; the last line of stdout is the JSON (also written to
+benchmarks/results/). The figures are wall times on whatever else the machine is running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+import gpjax_pump
+from gpjax_pump import simulate as sim
+from gpjax_pump.sweep import flatten_row, grid_points, sweep
+
+PUMP = "ref-8.2cc"
+FULL_GRID = ([1000, 1500, 2000, 2500, 3000, 3500], [50, 100, 150, 200, 250], [30, 60])
+QUICK_GRID = ([1000, 3000], [50, 250], [30])
+
+
+def log(*a):
+    print(*a, file=sys.stderr, flush=True)
+
+
+def machine():
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu_count": os.cpu_count(),
+        "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
+        "jax": jax.__version__,
+        "devices": [str(d) for d in jax.devices()],
+        "gpjax_pump": gpjax_pump.__version__,
+    }
+
+
+def b2(grid):
+    pump = gpjax_pump.load_pump(PUMP)
+    t = time.perf_counter()
+    model = sim.build_model(pump)
+    jax.block_until_ready(model)
+    build_s = time.perf_counter() - t
+    pts = grid_points(*grid)
+    n = len(pts)
+    log(f"B2: {n} points; model built in {build_s:.1f} s")
+
+    t = time.perf_counter()
+    first = sweep(pump, *grid, model=model, progress=False)
+    batched_compile_s = time.perf_counter() - t
+    log(f"B2: batched, first call (compiles) {batched_compile_s:.1f} s")
+    t = time.perf_counter()
+    batched = sweep(pump, *grid, model=model, progress=False)
+    batched_s = time.perf_counter() - t
+    log(f"B2: batched {batched_s:.1f} s ({batched_s / n:.2f} s a point)")
+
+    op = lambda p: sim.operating_point(p[0], p[1], 0.0, p[2])  # noqa: E731
+    t = time.perf_counter()
+    jax.block_until_ready(sim.solve(model, op(pts[0])))
+    single_compile_s = time.perf_counter() - t
+    log(f"B2: single point, first call (compiles) {single_compile_s:.1f} s")
+    rows, times = [], []
+    t = time.perf_counter()
+    for p in pts:
+        t1 = time.perf_counter()
+        res = sim.solve(model, op(p))
+        rows.append(flatten_row(sim.to_engineering(res)))
+        times.append(time.perf_counter() - t1)
+    loop_s = time.perf_counter() - t
+    log(f"B2: loop {loop_s:.1f} s ({loop_s / n:.2f} s a point)")
+
+    flow_b = batched.column("flow_lpm")
+    flow_l = np.asarray([r["flow_lpm"] for r in rows])
+    return {
+        "points": n,
+        "grid": {"speeds_rpm": grid[0], "pressures_bar": grid[1], "temperatures_C": grid[2]},
+        "build_seconds": build_s,
+        "batched_first_call_seconds": batched_compile_s,
+        "batched_seconds": batched_s,
+        "batched_seconds_per_point": batched_s / n,
+        "batched_chunk_size": batched.chunk_size,
+        "batched_devices": batched.devices,
+        "single_first_call_seconds": single_compile_s,
+        "loop_seconds": loop_s,
+        "loop_seconds_per_point": loop_s / n,
+        "loop_point_seconds": times,
+        "speedup_batched_vs_loop": loop_s / batched_s,
+        "converged_batched": batched.converged,
+        "converged_loop": int(sum(bool(r["converged"]) for r in rows)),
+        "max_flow_rel_diff": float(np.max(np.abs(flow_b / flow_l - 1.0))),
+        "first_and_second_batched_identical": first.rows == batched.rows,
+    }
+
+
+def _cli_run(out_dir: Path, cache: Path, argv: list[str]) -> dict:
+    env = dict(os.environ, GPJAX_PUMP_CACHE_DIR=str(cache))
+    env.pop("GPJAX_PUMP_NO_CACHE", None)
+    code = "import sys; from gpjax_pump.cli import main; sys.exit(main(sys.argv[1:]))"
+    cmd = [sys.executable, "-c", code, "sweep", PUMP, *argv, "--out", str(out_dir), "--json"]
+    cmd.append("--no-plot")
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    if proc.returncode not in (0, 1):
+        raise RuntimeError(f"the sweep command failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    summary = json.loads(proc.stdout)
+    chunks = summary["chunk_seconds"]
+    compute = chunks[-1]
+    return {
+        "exit_code": proc.returncode,
+        "wall_seconds": wall,
+        "build_seconds": summary["build_seconds"],
+        "chunk_seconds": chunks,
+        "solve_compile_seconds": chunks[0] - compute,
+        "start_seconds": wall - compute * len(chunks),
+        "converged": summary["converged"],
+        "points": summary["points"],
+    }
+
+
+def b4(quick: bool):
+    if quick:
+        argv = ["--speeds-rpm", "1000,2000", "--pressures-bar", "100", "--temperatures-c", "40"]
+        argv += ["--chunk-size", "1"]
+    else:
+        argv = ["--speeds-rpm", "1000,2000", "--pressures-bar", "100,200", "--temperatures-c"]
+        argv += ["40", "--chunk-size", "2"]
+    with tempfile.TemporaryDirectory(prefix="gpjax-pump-b4-") as tmp:
+        cache = Path(tmp) / "cache"
+        cold = _cli_run(Path(tmp) / "cold", cache, argv)
+        log(
+            f"B4 cold: {cold['wall_seconds']:.1f} s in all, solve compile "
+            f"{cold['solve_compile_seconds']:.1f} s, start {cold['start_seconds']:.1f} s"
+        )
+        warm = _cli_run(Path(tmp) / "warm", cache, argv)
+        log(
+            f"B4 warm: {warm['wall_seconds']:.1f} s in all, solve from cache "
+            f"{warm['solve_compile_seconds']:.1f} s, start {warm['start_seconds']:.1f} s"
+        )
+        entries = sum(1 for _ in cache.rglob("*") if _.is_file())
+    return {"argv": argv, "cold": cold, "warm": warm, "cache_entries": entries}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="4-point map, 2-point compile check")
+    args = ap.parse_args(argv)
+    grid = QUICK_GRID if args.quick else FULL_GRID
+
+    r2 = b2(grid)
+    r4 = b4(args.quick)
+    out = {
+        "benchmark": "sweep",
+        "quick": args.quick,
+        "pump": PUMP,
+        "b2_seconds": r2["batched_seconds"],
+        "b2_loop_seconds": r2["loop_seconds"],
+        "b2_points": r2["points"],
+        "b2_seconds_per_point": r2["batched_seconds_per_point"],
+        "b2_loop_seconds_per_point": r2["loop_seconds_per_point"],
+        "b2_speedup_vs_loop": r2["speedup_batched_vs_loop"],
+        "b4_cold_compile_seconds": r4["cold"]["solve_compile_seconds"],
+        "b4_cold_start_seconds": r4["cold"]["start_seconds"],
+        "b4_warm_start_seconds": r4["warm"]["start_seconds"],
+        "b4_warm_load_seconds": r4["warm"]["solve_compile_seconds"],
+        "b4_cold_wall_seconds": r4["cold"]["wall_seconds"],
+        "b4_warm_wall_seconds": r4["warm"]["wall_seconds"],
+        "b2": r2,
+        "b4": r4,
+        "machine": machine(),
+    }
+    folder = Path(__file__).resolve().parent / "results"
+    try:
+        folder.mkdir(exist_ok=True)
+        name = "sweep_quick.json" if args.quick else "sweep.json"
+        (folder / name).write_text(json.dumps(out, indent=2))
+    except OSError:
+        pass
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

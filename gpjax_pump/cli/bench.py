@@ -1,0 +1,171 @@
+"""``gpjax-pump bench synth PUMP ...``: a synthetic bench file from the model.
+
+Flow (and torque, once the model gives one) on a grid of speeds x delivery pressures x
+temperatures, with the thesis bench's sensor noise (Table 16, one sigma) from a seeded
+``numpy.random.default_rng``, written as a performance CSV marked ``# synthetic: true``
+(:mod:`gpjax_pump.bench.synth`). Grid points where the model does not converge are reported on
+stderr and in the JSON (``dropped``) and left out of the file; the command still succeeds
+unless no point converged (exit 1). Grid values are lists ``a,b,c`` or ranges
+``start:stop:step`` (stop included when it lies on the grid), or both, comma separated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+from .common import UsageError, add_json_option, add_pump_argument, emit, info, load_pump_from_args
+
+__all__ = ["parse_values", "register", "run"]
+
+
+def parse_values(option: str, text: str) -> list[float]:
+    """``"a,b,c"`` and/or ``"start:stop:step"`` items -> floats; UsageError naming the option."""
+    out: list[float] = []
+    allowed = "numbers a,b,c or ranges start:stop:step (step > 0, stop >= start)"
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            raise UsageError(f"{option} {text!r}: an empty item; allowed: {allowed}")
+        parts = item.split(":")
+        try:
+            nums = [float(x) for x in parts]
+        except ValueError:
+            raise UsageError(
+                f"{option} {text!r}: {item!r} is not a number; allowed: {allowed}"
+            ) from None
+        if not all(math.isfinite(x) for x in nums):
+            raise UsageError(f"{option} {text!r}: {item!r} is not finite; allowed: {allowed}")
+        if len(nums) == 1:
+            out.append(nums[0])
+            continue
+        if len(nums) != 3:
+            raise UsageError(
+                f"{option} {text!r}: {item!r} is not start:stop:step; allowed: {allowed}"
+            )
+        start, stop, step = nums
+        if step <= 0 or stop < start:
+            raise UsageError(
+                f"{option} {text!r}: {item!r} needs step > 0 and stop >= start; allowed: {allowed}"
+            )
+        count = (stop - start) / step
+        k = math.floor(count + 1e-9)
+        if k > 100_000:
+            raise UsageError(f"{option} {text!r}: {item!r} gives over 100000 values")
+        # Multiplying (not accumulating) keeps 1000:3500:500 exact.
+        out.extend(start + i * step for i in range(k + 1))
+    if len(set(out)) != len(out):
+        raise UsageError(f"{option} {text!r}: a value appears twice")
+    return out
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "bench",
+        help="bench data tools: 'bench synth' writes a synthetic bench file from the model",
+        description="Test-bench data tools (formats: docs/bench-formats.md).",
+    )
+    sub = parser.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", required=True)
+    synth = sub.add_parser(
+        "synth",
+        help="write a synthetic performance CSV from the model, with the bench's sensor noise",
+        description="Solve the model on speeds x delivery pressures x temperatures and write "
+        "the mean flow (and shaft torque, once the model gives it) as a performance CSV marked "
+        "'# synthetic: true', with Gaussian sensor noise of the thesis bench (Table 16: flow "
+        "0.75 L/min, torque 0.5 N m, one sigma) from numpy's default_rng(SEED), and the std "
+        "columns. Choose the 'true' parameter values with --set. Points where the model does "
+        "not converge are reported and left out (exit 1 only when none converged). Lists: "
+        "'a,b,c' or 'start:stop:step' (stop included when on the grid).",
+    )
+    add_pump_argument(synth)
+    synth.add_argument("--speeds-rpm", required=True, metavar="LIST", help="shaft speeds [rpm]")
+    synth.add_argument(
+        "--pressures-bar", required=True, metavar="LIST", help="delivery pressures [bar gauge]"
+    )
+    synth.add_argument(
+        "--temperatures-c", required=True, metavar="LIST", help="oil temperatures [degC]"
+    )
+    synth.add_argument(
+        "--suction-bar", type=float, default=0.0, help="suction pressure [bar gauge] (default 0)"
+    )
+    synth.add_argument(
+        "--noise",
+        choices=("default", "none"),
+        default="default",
+        help="'default': thesis Table 16 sensor noise; 'none': the model's values",
+    )
+    synth.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    synth.add_argument("--out", required=True, metavar="FILE.csv", help="the file to write")
+    add_json_option(synth)
+    synth.set_defaults(handler=run_synth)
+    return parser
+
+
+def run_synth(args: argparse.Namespace) -> int:
+    from .. import simulate as sim
+    from ..bench.synth import SynthError, check_grid, synthesize, write_synthetic
+
+    speeds = parse_values("--speeds-rpm", args.speeds_rpm)
+    pressures = parse_values("--pressures-bar", args.pressures_bar)
+    temps = parse_values("--temperatures-c", args.temperatures_c)
+    problems = check_grid(speeds, pressures, temps, args.suction_bar)
+    if problems:
+        raise UsageError("; ".join(problems))
+    for n in speeds:
+        for p in pressures:
+            for t in temps:
+                sim.check_operating_point(n, p, args.suction_bar, t)
+    from pathlib import Path
+
+    out = Path(args.out)
+    if out.exists() and out.is_dir():
+        raise UsageError(f"--out {args.out}: is a folder; allowed: a file path (FILE.csv)")
+    pump, _ = load_pump_from_args(args, echo_warnings=True)
+    say = None if args.json else info
+    t0 = time.perf_counter()
+    try:
+        res = synthesize(
+            pump,
+            speeds,
+            pressures,
+            temps,
+            suction_bar=args.suction_bar,
+            noise=args.noise,
+            seed=args.seed,
+            source=str(args.pump),
+            overrides=list(args.overrides),
+            progress=say,
+        )
+    except SynthError as e:
+        info(f"error: {e}")
+        return 1
+    for d in res.dropped:
+        info(
+            f"warning: not converged, left out: {d['speed_rpm']:g} rpm, "
+            f"{d['p_delivery_bar']:g} bar, {d['T_oil_degC']:g} degC"
+        )
+    data = write_synthetic(out, res)
+    payload = {
+        "file": str(out),
+        "points": data.n_points(),
+        "grid_points": len(speeds) * len(pressures) * len(temps),
+        "dropped": res.dropped,
+        "torque": res.has_torque,
+        "seed": args.seed,
+        "noise": args.noise,
+        "overrides": list(args.overrides),
+        "synthetic": data.is_synthetic(),
+        "seconds": time.perf_counter() - t0,
+    }
+    human = (
+        f"wrote {out}: {data.n_points()} synthetic points (flow"
+        + (", torque" if res.has_torque else "; no torque: the model gives none yet")
+        + f"), noise {args.noise}, seed {args.seed}"
+        + (f", {len(res.dropped)} non-converged point(s) left out" if res.dropped else "")
+    )
+    emit(args, payload, human)
+    return 0
+
+
+run = run_synth

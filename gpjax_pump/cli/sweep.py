@@ -1,0 +1,238 @@
+"""``gpjax-pump sweep PUMP``: a performance map over speed x delivery pressure x temperature.
+
+Solves the periodic steady state at every point of the grid in batches
+(:func:`gpjax_pump.sweep.sweep`) and writes ``DIR/points.csv`` (one row per point, units in the
+column names, ``converged`` and ``result`` columns), ``DIR/summary.json`` (the grid, the counts,
+the times, the pump and its overrides) and the map's figures (:mod:`gpjax_pump.plots.sweep`).
+
+An axis is ``start:stop:step`` (stop included when it falls on the grid), a list ``a,b,c`` or
+one number. Every option and every grid value is checked before any work, and nothing is
+written on bad input (exit 2). Files appear whole or not at all; the figures are drawn into a
+temporary folder inside DIR and moved in once all are complete. Exit 1 when any point failed
+(the files are still written), 0 when all converged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .common import (
+    UsageError,
+    add_json_option,
+    add_pump_argument,
+    emit,
+    info,
+    load_pump_from_args,
+    to_jsonable,
+)
+from .geometry import _output_dir
+
+__all__ = ["parse_axis", "register", "run"]
+
+# More points than this on one axis is almost surely a typo in the step.
+MAX_AXIS_POINTS = 10_000
+
+
+def parse_axis(option: str, text: str) -> list[float]:
+    """Values of a grid axis from ``start:stop:step``, ``a,b,c`` or one number.
+
+    A range includes ``stop`` when it lies on the grid (within a millionth of a step). Raises
+    :class:`UsageError` naming the option for anything else.
+    """
+    s = str(text).strip()
+    allowed = "allowed: start:stop:step (step > 0, stop >= start), a,b,c or a number"
+
+    def number(part: str, what: str) -> float:
+        try:
+            x = float(part)
+        except ValueError:
+            msg = f"{option} {text!r}: {what} {part!r} is not a number; {allowed}"
+            raise UsageError(msg) from None
+        if not math.isfinite(x):
+            raise UsageError(f"{option} {text!r}: {what} {part!r} is not finite; {allowed}")
+        return x
+
+    if not s:
+        raise UsageError(f"{option}: empty; {allowed}")
+    if ":" in s:
+        parts = s.split(":")
+        if len(parts) != 3:
+            raise UsageError(f"{option} {text!r}: a range has three parts; {allowed}")
+        names = ("start", "stop", "step")
+        start, stop, step = (number(p.strip(), w) for p, w in zip(parts, names, strict=True))
+        if step <= 0.0:
+            raise UsageError(f"{option} {text!r}: step {step:g} must be > 0; {allowed}")
+        if stop < start:
+            raise UsageError(f"{option} {text!r}: stop {stop:g} is below start {start:g}")
+        count = math.floor((stop - start) / step + 1e-6) + 1
+        if count > MAX_AXIS_POINTS:
+            raise UsageError(
+                f"{option} {text!r}: {count} values; allowed: at most {MAX_AXIS_POINTS}"
+            )
+        # start + k step, rounded so 0.1-type steps give the decimals the user typed
+        return [float(f"{start + k * step:.12g}") for k in range(count)]
+    values = [number(p.strip(), "value") for p in s.split(",")]
+    if len(values) > MAX_AXIS_POINTS:
+        raise UsageError(f"{option}: {len(values)} values; allowed: at most {MAX_AXIS_POINTS}")
+    return values
+
+
+def _chunk_size(text):
+    if text is None:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1 or str(n) != str(text).strip():
+        raise UsageError(f"--chunk-size {text}: invalid; allowed: an integer >= 1")
+    return n
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "sweep",
+        help="performance map over speed x pressure x temperature: CSV, summary, figures",
+        description="Solve the periodic steady state of a pump (name or file) at every point "
+        "of a grid of speed x delivery pressure x temperature, batched and sharded over the "
+        "JAX devices, and write DIR/points.csv, DIR/summary.json and the map's figures. An axis "
+        "is start:stop:step (stop included), a,b,c or one number. The first run compiles for "
+        "a minute or two (the persistent cache shortens later runs). Exit 2 for bad input "
+        "(nothing written), 1 when any point failed (files still written), 0 otherwise.",
+    )
+    add_pump_argument(parser)
+    parser.add_argument(
+        "--speeds-rpm", required=True, metavar="AXIS", help="shaft speeds [rpm], e.g. 1000:3500:500"
+    )
+    parser.add_argument(
+        "--pressures-bar",
+        required=True,
+        metavar="AXIS",
+        help="delivery pressures [bar gauge], e.g. 50:250:50",
+    )
+    parser.add_argument(
+        "--temperatures-c",
+        required=True,
+        metavar="AXIS",
+        help="oil temperatures [degC], e.g. 30,60",
+    )
+    parser.add_argument(
+        "--suction-bar", type=float, default=0.0, help="suction pressure [bar gauge] (default 0)"
+    )
+    parser.add_argument(
+        "--out", required=True, metavar="DIR", help="folder for points.csv, summary.json, figures"
+    )
+    parser.add_argument(
+        "--chunk-size",
+        default=None,
+        metavar="N",
+        help="points solved together (default: all, up to 64 per device)",
+    )
+    parser.add_argument("--no-plot", action="store_true", help="write no figures")
+    add_json_option(parser)
+    parser.set_defaults(handler=run)
+    return parser
+
+
+def _write_json(path: Path, payload) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(json.dumps(to_jsonable(payload), indent=2, allow_nan=False) + "\n")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import simulate as sim
+    from ..sweep import grid_points, sweep
+
+    speeds = parse_axis("--speeds-rpm", args.speeds_rpm)
+    pressures = parse_axis("--pressures-bar", args.pressures_bar)
+    temps = parse_axis("--temperatures-c", args.temperatures_c)
+    chunk = _chunk_size(args.chunk_size)
+    if not math.isfinite(args.suction_bar):
+        raise UsageError(f"--suction-bar {args.suction_bar}: invalid; allowed: a finite number")
+    out_dir, _ = _output_dir("--out", args.out)
+    pts = grid_points(speeds, pressures, temps)
+    sim.check_operating_point(pts[:, 0], pts[:, 1], args.suction_bar, pts[:, 2])
+    pump, warnings = load_pump_from_args(args, echo_warnings=True)
+    name = pump.name or str(args.pump)
+    info(
+        f"sweeping {name}: {len(speeds)} speeds x {len(pressures)} pressures x "
+        f"{len(temps)} temperatures = {len(pts)} points (building the model, then compiling)"
+    )
+    res = sweep(
+        pump,
+        speeds,
+        pressures,
+        temps,
+        p_suction_bar=args.suction_bar,
+        chunk_size=chunk,
+        source=str(args.pump),
+    )
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csv_path = res.to_csv(out_dir / "points.csv")
+    plots, notes = [], []
+    if not args.no_plot:
+        from ..plots.sweep import sweep_figures
+
+        stage = Path(tempfile.mkdtemp(prefix=".sweep-plots.", dir=out_dir))
+        try:
+            drawn, notes = sweep_figures(res, stage, title=name)
+            for path in drawn:
+                target = out_dir / Path(path).name
+                os.replace(path, target)
+                plots.append(str(target))
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+    for note in notes:
+        info(f"note: {note}")
+
+    summary_path = out_dir / "summary.json"
+    failures = [
+        {k: r.get(k) for k in ("speed_rpm", "p_delivery_bar", "T_oil_degC", "result")}
+        for r in res.rows
+        if r.get("converged") is not True
+    ]
+    payload = {
+        "source": str(args.pump),
+        "pump": pump.name,
+        "overrides": list(args.overrides),
+        **res.summary(),
+        "failures": failures,
+        "files": {"points_csv": str(csv_path), "summary_json": str(summary_path), "plots": plots},
+        "notes": notes,
+        "warnings": warnings,
+    }
+    _write_json(summary_path, payload)
+
+    def human() -> str:
+        lines = [
+            f"{name}: {res.points} points, {res.converged} converged, {res.failed} failed",
+            f"time: model {res.build_seconds:.1f} s, solve {res.seconds:.1f} s "
+            f"({len(res.chunk_seconds)} chunk(s) of {res.chunk_size} on {res.devices} device(s))",
+            f"table: {csv_path}",
+            f"summary: {summary_path}",
+        ]
+        lines += [f"figure: {p}" for p in plots]
+        lines += [
+            f"failed: {f['speed_rpm']:g} rpm, {f['p_delivery_bar']:g} bar, "
+            f"{f['T_oil_degC']:g} degC: {f['result']}"
+            for f in failures
+        ]
+        return "\n".join(lines)
+
+    emit(args, payload, human)
+    if failures:
+        info(f"error: {len(failures)} of {res.points} points failed (see the result column)")
+        return 1
+    return 0

@@ -1,0 +1,230 @@
+"""Figures of a performance map (:class:`~gpjax_pump.sweep.SweepResult`).
+
+* :func:`flow_figure`: delivered flow and volumetric efficiency against speed, one line per
+  delivery pressure (line style per temperature).
+* :func:`torque_figure`: shaft torque and hydromechanical efficiency against delivery pressure,
+  one line per speed (only when the map has ``torque_Nm`` / ``hydromechanical_efficiency``).
+* :func:`losses_figure`: leakage by path, and the torque-loss parts when present, against
+  delivery pressure at one speed.
+* :func:`efficiency_map_figure`: contours of the efficiencies over speed x pressure at one
+  temperature (volumetric; hydromechanical and overall when present).
+* :func:`sweep_figures`: all that the map's columns allow; returns the files and a note for
+  each figure left out.
+
+Failed points are left out of every figure (a gap, never a made-up value). The columns are read
+by name, so a figure appears once its columns do.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .geometry import new_figure, save_figure
+
+__all__ = [
+    "efficiency_map_figure",
+    "flow_figure",
+    "losses_figure",
+    "sweep_figures",
+    "torque_figure",
+]
+
+_STYLES = ("-", "--", ":", "-.")
+
+
+def _table(result) -> dict[str, np.ndarray]:
+    """Numeric columns as float arrays, failed points as NaN."""
+    ok = np.asarray([r.get("converged") is True for r in result.rows])
+    cols = {}
+    for name in result.columns:
+        vals = [r.get(name) for r in result.rows]
+        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals):
+            a = np.asarray(vals, dtype=float)
+            if name not in ("speed_rpm", "p_delivery_bar", "T_oil_degC", "p_suction_bar"):
+                a = np.where(ok, a, np.nan)
+            cols[name] = a
+    return cols
+
+
+def _axes(result):
+    g = result.grid
+    return (
+        np.asarray(g["speeds_rpm"], dtype=float),
+        np.asarray(g["pressures_bar"], dtype=float),
+        np.asarray(g["temperatures_C"], dtype=float),
+    )
+
+
+def _select(cols, **fixed):
+    m = np.ones(len(cols["speed_rpm"]), dtype=bool)
+    for k, v in fixed.items():
+        m &= np.isclose(cols[k], v)
+    return m
+
+
+def _overall(cols):
+    for name in ("overall_efficiency", "total_efficiency"):
+        if name in cols:
+            return cols[name]
+    if "volumetric_efficiency" in cols and "hydromechanical_efficiency" in cols:
+        return cols["volumetric_efficiency"] * cols["hydromechanical_efficiency"]
+    return None
+
+
+def _lines(ax, cols, x, y, group, temps, label):
+    order = np.argsort(cols[x], kind="stable")
+    for j, g in enumerate(np.unique(cols[group])):
+        for k, t in enumerate(temps):
+            m = _select(cols, **{group: g, "T_oil_degC": t})[order]
+            idx = order[m]
+            lab = label(g) + (f", {t:g} degC" if len(temps) > 1 else "")
+            ax.plot(
+                cols[x][idx],
+                cols[y][idx],
+                marker="o",
+                ms=3,
+                color=f"C{j % 10}",
+                ls=_STYLES[k % len(_STYLES)],
+                label=lab,
+            )
+
+
+def flow_figure(result, path, *, title: str = "") -> Path:
+    """Delivered flow and volumetric efficiency against speed, per delivery pressure."""
+    cols = _table(result)
+    _, _, temps = _axes(result)
+    fig = new_figure((9.0, 4.4))
+    a1, a2 = fig.subplots(1, 2)
+    lab = lambda p: f"{p:g} bar"  # noqa: E731
+    _lines(a1, cols, "speed_rpm", "flow_lpm", "p_delivery_bar", temps, lab)
+    _lines(a2, cols, "speed_rpm", "volumetric_efficiency", "p_delivery_bar", temps, lab)
+    a1.set_ylabel("delivered flow [L/min]")
+    a2.set_ylabel("volumetric efficiency [-]")
+    for ax in (a1, a2):
+        ax.set_xlabel("speed [rpm]")
+        ax.grid(alpha=0.3)
+    a2.legend(loc="best", fontsize=7)
+    fig.suptitle(title or "flow and volumetric efficiency against speed")
+    return save_figure(fig, path)
+
+
+def torque_figure(result, path, *, title: str = "") -> Path:
+    """Shaft torque and hydromechanical efficiency against delivery pressure, per speed."""
+    cols = _table(result)
+    _, _, temps = _axes(result)
+    fig = new_figure((9.0, 4.4))
+    a1, a2 = fig.subplots(1, 2)
+    lab = lambda n: f"{n:g} rpm"  # noqa: E731
+    _lines(a1, cols, "p_delivery_bar", "torque_Nm", "speed_rpm", temps, lab)
+    _lines(a2, cols, "p_delivery_bar", "hydromechanical_efficiency", "speed_rpm", temps, lab)
+    a1.set_ylabel("shaft torque [N m]")
+    a2.set_ylabel("hydromechanical efficiency [-]")
+    for ax in (a1, a2):
+        ax.set_xlabel("delivery pressure [bar]")
+        ax.grid(alpha=0.3)
+    a2.legend(loc="best", fontsize=7)
+    fig.suptitle(title or "torque and hydromechanical efficiency against delivery pressure")
+    return save_figure(fig, path)
+
+
+def _parts(cols, prefix, suffix):
+    return [
+        (c[len(prefix) : -len(suffix)], c)
+        for c in cols
+        if c.startswith(prefix) and c.endswith(suffix) and len(c) > len(prefix) + len(suffix)
+    ]
+
+
+def losses_figure(result, path, *, speed_rpm: float | None = None, title: str = "") -> Path:
+    """Leakage by path (and torque-loss parts when present) against delivery pressure at one
+    speed (the middle one of the grid by default), line style per temperature."""
+    cols = _table(result)
+    speeds, _, temps = _axes(result)
+    n = float(speeds[len(speeds) // 2]) if speed_rpm is None else float(speed_rpm)
+    leak = _parts(cols, "leakage_", "_lpm")
+    torque = _parts(cols, "torque_loss_", "_Nm")
+    panels = [("leakage [L/min]", leak)] + ([("torque loss [N m]", torque)] if torque else [])
+    fig = new_figure((4.8 * len(panels) + 0.6, 4.4))
+    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    for ax, (ylabel, parts) in zip(axes, panels, strict=True):
+        for j, (name, col) in enumerate(parts):
+            for k, t in enumerate(temps):
+                m = _select(cols, speed_rpm=n, T_oil_degC=t)
+                idx = np.flatnonzero(m)[np.argsort(cols["p_delivery_bar"][m], kind="stable")]
+                ax.plot(
+                    cols["p_delivery_bar"][idx],
+                    cols[col][idx],
+                    marker="o",
+                    ms=3,
+                    color=f"C{j % 10}",
+                    ls=_STYLES[k % len(_STYLES)],
+                    label=name + (f", {t:g} degC" if len(temps) > 1 else ""),
+                )
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_xlabel("delivery pressure [bar]")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
+    fig.suptitle(title or f"loss breakdown at {n:g} rpm")
+    return save_figure(fig, path)
+
+
+def efficiency_map_figure(result, path, *, temperature_C: float, title: str = "") -> Path:
+    """Contours of the efficiencies over speed x delivery pressure at one temperature."""
+    cols = _table(result)
+    speeds, pressures, _ = _axes(result)
+    maps = [("volumetric", cols["volumetric_efficiency"])]
+    if "hydromechanical_efficiency" in cols:
+        maps.append(("hydromechanical", cols["hydromechanical_efficiency"]))
+    overall = _overall(cols)
+    if overall is not None:
+        maps.append(("overall", overall))
+    fig = new_figure((4.6 * len(maps) + 0.6, 4.2))
+    axes = np.atleast_1d(fig.subplots(1, len(maps)))
+    sel = _select(cols, T_oil_degC=temperature_C)
+    for ax, (name, values) in zip(axes, maps, strict=True):
+        z = np.full((len(pressures), len(speeds)), np.nan)
+        for i in np.flatnonzero(sel):
+            a = np.flatnonzero(np.isclose(speeds, cols["speed_rpm"][i]))[0]
+            b = np.flatnonzero(np.isclose(pressures, cols["p_delivery_bar"][i]))[0]
+            z[b, a] = values[i]
+        cs = ax.contourf(speeds, pressures, np.ma.masked_invalid(z), levels=12, cmap="viridis")
+        lines = ax.contour(speeds, pressures, np.ma.masked_invalid(z), levels=6, colors="k")
+        ax.clabel(lines, fontsize=7, fmt="%.3f")
+        fig.colorbar(cs, ax=ax, shrink=0.9)
+        ax.set_xlabel("speed [rpm]")
+        ax.set_ylabel("delivery pressure [bar]")
+        ax.set_title(f"{name} efficiency", fontsize=9)
+    fig.suptitle(title or f"efficiency map at {temperature_C:g} degC")
+    return save_figure(fig, path)
+
+
+def sweep_figures(result, folder, *, title: str = "") -> tuple[list[Path], list[str]]:
+    """Every figure the map's columns and grid allow, into ``folder``.
+
+    Returns the saved paths and one note per figure left out (why).
+    """
+    folder = Path(folder)
+    cols = set(result.columns)
+    speeds, pressures, temps = _axes(result)
+    head = f"{title}: " if title else ""
+    files, notes = [], []
+    files.append(flow_figure(result, folder / "flow_vs_speed.png", title=head + "flow"))
+    if {"torque_Nm", "hydromechanical_efficiency"} <= cols:
+        path = folder / "torque_vs_pressure.png"
+        files.append(torque_figure(result, path, title=head + "torque"))
+    else:
+        notes.append(
+            "torque_vs_pressure.png not drawn: the results have no torque_Nm / "
+            "hydromechanical_efficiency columns"
+        )
+    files.append(losses_figure(result, folder / "losses.png", title=""))
+    if len(speeds) >= 2 and len(pressures) >= 2:
+        for t in temps:
+            name = f"efficiency_map_{t:g}C.png".replace("-", "m")
+            files.append(efficiency_map_figure(result, folder / name, temperature_C=float(t)))
+    else:
+        notes.append("efficiency maps not drawn: they need at least 2 speeds and 2 pressures")
+    return files, notes
