@@ -78,7 +78,8 @@ def main() -> None:
     f_first, f_med, f_all = timed(fwd, repeats)
     flow, conv = fwd()
     rows = "\n".join(
-        f"{a:g},0,{b:g},40,{q / u.LPM!r}" for (a, b), q in zip(grid, np.asarray(flow), strict=True)
+        f"{a:g},0,{b:g},40,{float(q) / u.LPM!r}"
+        for (a, b), q in zip(grid, np.asarray(flow), strict=True)
     )
     data = parse_performance_csv(
         "# synthetic: true\nspeed_rpm,p_suction_bar,p_delivery_bar,T_oil_degC,flow_lpm\n"
