@@ -8,9 +8,11 @@ point of the four eccentricity components e = (e_x1, e_y1, e_x2, e_y2),
 
     e = G(e) = bearings(mean gear forces(periodic orbit(micromotion(e)))),
 
-iterated until the largest change is below ``numerics.coupling_tol_um``. Every evaluation of G
-is a full periodic steady state (:mod:`.hydraulics.steady`), warm-started from the previous
-orbit, so after the first one Newton needs one or two pitches.
+iterated until the largest change is below ``numerics.coupling_tol_um``, together with the
+periodic orbit of the chamber pressures: each iteration integrates one pitch at the current
+(orbit state, eccentricities) and takes a Newton step of the orbit and an Anderson step of the
+eccentricities from it (:func:`_iterate`), so the whole coupled solve costs about as many
+pitches as the bearings' fixed point needs iterations (five to ten).
 
 Gradients do not unroll the iterations: at the fixed point, de = (I - dG/de)^-1 dG/dtheta dtheta
 (a custom JVP; the 4 x 4 Jacobian and the parameter tangent come from one batched forward pass
@@ -49,7 +51,7 @@ class CouplingOptions(eqx.Module):
     """Convergence of the eccentricity fixed point (from ``pump.numerics`` by default)."""
 
     tol: float = eqx.field(static=True, default=1e-8)  # m, on the largest component change
-    max_iter: int = eqx.field(static=True, default=20)
+    max_iter: int = eqx.field(static=True, default=30)
 
 
 def coupling_options_from(numerics) -> CouplingOptions:
@@ -65,7 +67,8 @@ class PumpResult(eqx.Module):
         hydraulic: pressures, flows and leakages (a ``HydraulicResult``).
         mechanics: forces, torques, losses and bearings (a ``MechanicsResult``).
         eccentricity: journal centre minus bushing centre of each gear, (2, 2) (m).
-        coupling_iterations: evaluations of G until the change fell below the tolerance.
+        coupling_iterations: iterations of the joint loop (one pitch and one evaluation of the
+            bearings each) until the orbit and the eccentricities had both converged.
         coupling_change: the largest eccentricity change of the last iteration (m).
         result: a code of :data:`RESULT_MESSAGES` (0 when everything converged).
     """
@@ -127,6 +130,7 @@ def _anderson(g_hist, f_hist, count, g, f, m):
     The map is close to linear and contracts by about a quarter per plain iteration; mixing
     the last few iterates (Anderson's type II, the least-squares combination of residual
     differences) removes the slow modes, so the loop converges in a few evaluations of G.
+    ``count``: how many pairs the history holds.
     """
     g_hist = jnp.roll(g_hist, -1, axis=0).at[-1].set(g)
     f_hist = jnp.roll(f_hist, -1, axis=0).at[-1].set(f)
@@ -143,53 +147,129 @@ def _anderson(g_hist, f_hist, count, g, f, m):
 
 
 def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
-    """Fixed-point iteration of G from ``ecc0`` with Anderson mixing.
+    """The orbit and the eccentricities iterated together, from ``ecc0``.
 
-    Returns the eccentricities of the last evaluation, its results, and (iterations, change,
-    hydraulic result code). The last evaluation is the answer: its eccentricities differ from
-    the bearings' answer to them by less than the tolerance.
+    A few plain pitches from the initial guess at ``ecc0`` settle the fast chamber modes. Then
+    each iteration integrates one pitch at the current (orbit state s, eccentricities e), with
+    its monodromy and samples: the monodromy gives the Newton step of the orbit, the samples
+    carried along that step (by their own sensitivities) the forces on the corrected orbit and
+    so the bearings' answer G(e), and Anderson mixing the next eccentricities. The orbit's
+    error after a Newton step is quadratic, so G is nearly exact while the orbit converges,
+    and the loop takes about as many pitches as the bearings' fixed point needs iterations,
+    instead of a periodic solve (two or three pitches) for each. (Measured on ref-8.2cc: 5-10
+    pitches over 500-3500 rpm, 20-280 bar, 20-100 C, where the nested scheme took 12-16 and a
+    globalised hydraulic Newton alone needed 25 at a cavitating point.)
+
+    It stops when the pitch mismatch is below the hydraulic tolerance and the eccentricity
+    change below the coupling tolerance at the same evaluation, whose results are the answer.
+    Returns the eccentricities, the hydraulic and mechanical results of that evaluation, and
+    (iterations, change, hydraulic result code).
     """
+    S = jnp.asarray(st.shift_matrix(geo.teeth))
     hyd0 = hydraulics(pump, geo, micromotion(pump, ecc0))
-    p_first = st.from_log(st.initial_guess(hyd0, op), hyd0.oil.vapour_floor)
+    w = hyd0.oil.vapour_floor
+    s_first = st.relax(hyd0, op, hopts, st.initial_guess(hyd0, op), hopts.warmup)
     c_max = 0.999 * pump.bearings.radial_clearance
-    shapes = jax.eval_shape(lambda: _evaluate(pump, geo, op, ecc0, p_first, 0, hopts, mopts)[1:])
+
+    def evaluate(ecc, s, k):
+        mm = micromotion(pump, ecc)
+        hyd = hydraulics(pump, geo, mm)
+        s1, M, sres, (ys, dys) = st.pitch_map(
+            hyd, op, s, hopts, sensitivity=True, samples=True, sample_monodromy=True
+        )
+        R = s1 - S @ s
+        ds = st.newton_step(M, S, R)
+        res = st.residual_bar(s, R)
+        finite = jnp.all(jnp.isfinite(s1)) & jnp.isfinite(res)
+        code = jnp.where(
+            ~finite, st.NONFINITE, jnp.where(res <= hopts.tol_bar, st.CONVERGED, st.MAX_ITERATIONS)
+        )
+        sol = st.PeriodicSolution(
+            p0=st.from_log(s, w),
+            residual=res,
+            iterations=k + 1,
+            stage_residual=sres,
+            result=code,
+        )
+        hres = steady_result(hyd, op, hopts, sol, geo.sealed_displacement, st.from_log(ys, w))
+        mech = balance(pump, geo, hyd, op, hres.pitch_pressures, mm, hres.flow, mopts)
+        # The bearings answer the orbit after this Newton step, to first order (the samples'
+        # own sensitivities carry the step along the pitch): the orbit's error is quadratic
+        # there, so G is nearly exact while the orbit is still converging.
+        ys_next = ys + jnp.einsum("kij,j->ki", dys, ds)
+        mech_next = balance(pump, geo, hyd, op, st.from_log(ys_next, w), mm, hres.flow, mopts)
+        return mech_next.bearing_offset, hres, mech, ds
+
+    shapes = jax.eval_shape(lambda: evaluate(ecc0, s_first, 0)[1:3])
     empty = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype), shapes)
 
     def cond(c):
-        k, _, _, change, code, _, _, _, _ = c
-        return (k < copts.max_iter) & (change > copts.tol) & (code == st.CONVERGED)
+        k, _, _, change, res, code, _, _, _, _, _, _, _, _ = c
+        going = (change > copts.tol) | (res > hopts.tol_bar)
+        return (k == 0) | ((k < copts.max_iter) & going & (code != st.NONFINITE))
 
     def body(c):
-        k, ecc, p0, _, _, g_hist, f_hist, _, _ = c
-        warm = jnp.where(k == 0, hopts.warmup, 0)
-        g, hres, mech = _evaluate(pump, geo, op, ecc, p0, warm, hopts, mopts)
+        k, ecc, s, _, _, _, g_hist, f_hist, n_g, s_good, ds_good, lam, _, _ = c
+        g, hres, mech, ds = evaluate(ecc, s, k)
         f = (g - ecc).reshape(4)
-        change = jnp.max(jnp.abs(f))
-        code = hres.solution.result
-        nxt, g_hist, f_hist = _anderson(g_hist, f_hist, k, g.reshape(4), f, memory)
+        sol = hres.solution
+        finite = (sol.result != st.NONFINITE) & jnp.all(jnp.isfinite(g))
+        change = jnp.where(finite, jnp.max(jnp.abs(f)), jnp.inf)
+        done = finite & (change <= copts.tol) & (sol.residual <= hopts.tol_bar)
+        nxt, g_new, f_new = _anderson(g_hist, f_hist, n_g, g.reshape(4), f, memory)
         # An extrapolated journal centre stays inside its clearance.
         nxt = nxt.reshape(2, 2)
         r = jnp.linalg.norm(nxt, axis=1, keepdims=True)
         nxt = nxt * jnp.minimum(1.0, c_max / jnp.maximum(r, 1e-30))
-        # Converged (or failed): stay at the evaluated point, whose results are the answer.
-        ok = code == st.CONVERGED
-        ecc_new = jnp.where(ok & (change > copts.tol), nxt, ecc)
-        p_new = jnp.where(ok, hres.solution.p0, p0)
-        change = jnp.where(ok, change, jnp.inf)
-        return k + 1, ecc_new, p_new, change, code, g_hist, f_hist, hres, mech
+        # A Newton step whose pitch fails (non-finite) is retried shorter from the last good
+        # state, the eccentricities held; after a few retries (or at the first pitch) the
+        # solve gives up and says so.
+        lam_new = jnp.where(finite, 1.0, lam / 4.0)
+        give_up = ~finite & ((k == 0) | (lam_new < 0.02))
+        code = jnp.where(give_up, st.NONFINITE, jnp.where(finite, sol.result, st.MAX_ITERATIONS))
+        g_hist = jnp.where(finite, g_new, g_hist)
+        f_hist = jnp.where(finite, f_new, f_hist)
+        # Done: stay at the evaluated point, whose results are the answer. Once the
+        # eccentricities have settled they stay, and the orbit's Newton finishes alone (moving
+        # them by less than the tolerance would only perturb it again).
+        ecc_new = jnp.where(done | (change <= copts.tol) | ~finite, ecc, nxt)
+        retry = st._clip(s_good + lam_new * ds_good, op)
+        s_new = jnp.where(done, s, jnp.where(finite, st._clip(s + ds, op), retry))
+        return (
+            k + 1,
+            ecc_new,
+            s_new,
+            change,
+            jnp.where(finite, sol.residual, jnp.inf),
+            code,
+            g_hist,
+            f_hist,
+            n_g + finite.astype(n_g.dtype),
+            jnp.where(finite, s, s_good),
+            jnp.where(finite, ds, ds_good),
+            lam_new,
+            hres,
+            mech,
+        )
 
     hist = jnp.zeros((memory + 1, 4))
     init = (
         jnp.asarray(0),
         ecc0,
-        p_first,
+        s_first,
+        jnp.asarray(jnp.inf),
         jnp.asarray(jnp.inf),
         jnp.asarray(st.CONVERGED),
         hist,
         hist,
+        jnp.asarray(0),
+        s_first,
+        jnp.zeros_like(s_first),
+        jnp.asarray(1.0),
         *empty,
     )
-    k, ecc, _, change, code, _, _, hres, mech = jax.lax.while_loop(cond, body, init)
+    out = jax.lax.while_loop(cond, body, init)
+    k, ecc, change, code, hres, mech = out[0], out[1], out[3], out[5], out[-2], out[-1]
     return ecc, hres, mech, (k, change, code)
 
 
@@ -274,7 +354,7 @@ def coupled_steady_state(
 
     ``ecc0`` (2, 2): the starting eccentricities (default: both journals at 0.85 of their
     clearance toward suction, where the pressure pushes them; from there the reference pumps
-    converge in about four evaluations of G, from concentric journals in five or six).
+    converge in five to ten iterations (pitches), from concentric journals in a few more).
     """
     ecc0 = default_start(pump) if ecc0 is None else jnp.asarray(ecc0, dtype=jnp.float64)
     ecc, hres, mech, (k, change, code) = _coupled(pump, geo, op, ecc0, hopts, mopts, copts)

@@ -20,8 +20,7 @@ from gpjax_pump import units as u
 from gpjax_pump.bench import load_performance_csv
 from gpjax_pump.bench.synth import synthesize, write_synthetic
 from gpjax_pump.cli import main
-from gpjax_pump.cli.bench import parse_values
-from gpjax_pump.cli.common import UsageError
+from gpjax_pump.cli.common import UsageError, parse_axis
 from gpjax_pump.geometry import build as geometry_build
 from gpjax_pump.hydraulics.model import operating_point
 from gpjax_pump.pump.errors import PumpFileError
@@ -90,14 +89,14 @@ def no_cli_cache(monkeypatch):
 
 
 def test_grid_values_lists_and_ranges():
-    assert parse_values("--x", "1000:3500:500") == [1000, 1500, 2000, 2500, 3000, 3500]
-    assert parse_values("--x", "50:250:50,300") == [50, 100, 150, 200, 250, 300]
-    assert parse_values("--x", "0.1:0.35:0.1") == pytest.approx([0.1, 0.2, 0.3])
-    assert parse_values("--x", "0:0.3:0.1") == pytest.approx([0.0, 0.1, 0.2, 0.3])
-    assert parse_values("--x", "30, 60") == [30, 60]
+    assert parse_axis("--x", "1000:3500:500") == [1000, 1500, 2000, 2500, 3000, 3500]
+    assert parse_axis("--x", "50:250:50,300") == [50, 100, 150, 200, 250, 300]
+    assert parse_axis("--x", "0.1:0.35:0.1") == pytest.approx([0.1, 0.2, 0.3])
+    assert parse_axis("--x", "0:0.3:0.1") == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert parse_axis("--x", "30, 60") == [30, 60]
     for bad in ("", "a", "1:2", "3:1:1", "1:2:0", "1,1", "1,,2", "nan", "1:2:3:4"):
         with pytest.raises(UsageError, match="--x"):
-            parse_values("--x", bad)
+            parse_axis("--x", bad)
 
 
 def test_fit_keys_checked_with_close_matches():

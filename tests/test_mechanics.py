@@ -26,7 +26,7 @@ from gpjax_pump import coupling as cp
 from gpjax_pump import simulate as sim
 from gpjax_pump import units as u
 from gpjax_pump.geometry import chambers as ch
-from gpjax_pump.hydraulics.model import bushing_micromotion
+from gpjax_pump.hydraulics.model import bushing_micromotion, hydraulics
 from gpjax_pump.mechanics import balance as mb
 from gpjax_pump.pump.model import get_si, set_si
 
@@ -140,6 +140,23 @@ def test_every_grid_point_converges_within_ten_coupling_iterations(batch):
     assert bool(jnp.all(batch.converged)), [cp.RESULT_MESSAGES[int(c)] for c in batch.result]
     assert int(jnp.max(batch.coupling_iterations)) <= 10
     assert float(jnp.max(batch.coupling_change)) <= 1e-8
+
+
+def test_the_answer_is_the_orbit_at_its_own_eccentricities(model, batch):
+    """The coupled loop converges the orbit and the eccentricities together, one pitch per
+    iteration; at its answer the hydraulic orbit solved on its own (the globalised Newton of
+    the periodic solve, from its own initial guess, the gears held there) must be the same."""
+    for i in (I_NOM, I_250):
+        r = _at(batch, i)
+        mm = cp.micromotion(model.pump, r.eccentricity)
+        held = eqx.tree_at(
+            lambda m: m.hydraulics, model, hydraulics(model.pump, model.geometry, mm)
+        )
+        h = sim.solve_hydraulics(held, _op(i))
+        assert bool(h.converged)
+        assert float(h.flow) == pytest.approx(float(r.flow), rel=1e-6)
+        dp = jnp.abs(h.chamber_pressure - r.hydraulic.chamber_pressure)
+        assert float(jnp.max(dp)) < 1e-3 * u.BAR
 
 
 def test_energy_shaft_power_covers_the_hydraulic_power(batch):

@@ -24,8 +24,7 @@ from _shared import built_geometry
 
 import gpjax_pump.cli as cli
 from gpjax_pump import simulate as sim
-from gpjax_pump.cli.common import UsageError
-from gpjax_pump.cli.sweep import parse_axis
+from gpjax_pump.cli.common import UsageError, parse_axis
 from gpjax_pump.pump.errors import PumpFileError
 from gpjax_pump.sweep import SweepResult, _check_finite, flatten_row, grid_points, sweep
 

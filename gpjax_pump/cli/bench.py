@@ -12,52 +12,19 @@ unless no point converged (exit 1). Grid values are lists ``a,b,c`` or ranges
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
-from .common import UsageError, add_json_option, add_pump_argument, emit, info, load_pump_from_args
+from .common import (
+    UsageError,
+    add_json_option,
+    add_pump_argument,
+    emit,
+    info,
+    load_pump_from_args,
+    parse_axis,
+)
 
-__all__ = ["parse_values", "register", "run"]
-
-
-def parse_values(option: str, text: str) -> list[float]:
-    """``"a,b,c"`` and/or ``"start:stop:step"`` items -> floats; UsageError naming the option."""
-    out: list[float] = []
-    allowed = "numbers a,b,c or ranges start:stop:step (step > 0, stop >= start)"
-    for item in text.split(","):
-        item = item.strip()
-        if not item:
-            raise UsageError(f"{option} {text!r}: an empty item; allowed: {allowed}")
-        parts = item.split(":")
-        try:
-            nums = [float(x) for x in parts]
-        except ValueError:
-            raise UsageError(
-                f"{option} {text!r}: {item!r} is not a number; allowed: {allowed}"
-            ) from None
-        if not all(math.isfinite(x) for x in nums):
-            raise UsageError(f"{option} {text!r}: {item!r} is not finite; allowed: {allowed}")
-        if len(nums) == 1:
-            out.append(nums[0])
-            continue
-        if len(nums) != 3:
-            raise UsageError(
-                f"{option} {text!r}: {item!r} is not start:stop:step; allowed: {allowed}"
-            )
-        start, stop, step = nums
-        if step <= 0 or stop < start:
-            raise UsageError(
-                f"{option} {text!r}: {item!r} needs step > 0 and stop >= start; allowed: {allowed}"
-            )
-        count = (stop - start) / step
-        k = math.floor(count + 1e-9)
-        if k > 100_000:
-            raise UsageError(f"{option} {text!r}: {item!r} gives over 100000 values")
-        # Multiplying (not accumulating) keeps 1000:3500:500 exact.
-        out.extend(start + i * step for i in range(k + 1))
-    if len(set(out)) != len(out):
-        raise UsageError(f"{option} {text!r}: a value appears twice")
-    return out
+__all__ = ["register", "run"]
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -106,9 +73,9 @@ def run_synth(args: argparse.Namespace) -> int:
     from .. import simulate as sim
     from ..bench.synth import SynthError, check_grid, synthesize, write_synthetic
 
-    speeds = parse_values("--speeds-rpm", args.speeds_rpm)
-    pressures = parse_values("--pressures-bar", args.pressures_bar)
-    temps = parse_values("--temperatures-c", args.temperatures_c)
+    speeds = parse_axis("--speeds-rpm", args.speeds_rpm)
+    pressures = parse_axis("--pressures-bar", args.pressures_bar)
+    temps = parse_axis("--temperatures-c", args.temperatures_c)
     problems = check_grid(speeds, pressures, temps, args.suction_bar)
     if problems:
         raise UsageError("; ".join(problems))

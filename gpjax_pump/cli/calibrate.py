@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 from .common import (
@@ -27,6 +25,7 @@ from .common import (
     emit,
     info,
     load_pump_from_args,
+    staged_files,
     to_jsonable,
 )
 
@@ -147,12 +146,13 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_plots:
             from ..plots.calibrate import calibration_figures
 
-            with tempfile.TemporaryDirectory(dir=out, prefix=".calibrate-") as tmp:
-                made = calibration_figures(res.points, tmp, title=f"{pump.name}: {args.bench}")
-                for path in made:
-                    target = out / Path(path).name
-                    shutil.move(str(path), target)
-                    files.append(str(target))
+            files += staged_files(
+                out,
+                lambda stage: calibration_figures(
+                    res.points, stage, title=f"{pump.name}: {args.bench}"
+                ),
+                prefix="calibrate",
+            )
         payload["files"] = files + [str(out / "calibration.json")]
         from ..bench.io import _atomic_write
 

@@ -11,8 +11,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import shutil
 import sys
-from collections.abc import Callable, Mapping
+import tempfile
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
 
 from .._cache import cache_dir, cache_disabled_by_env, enable_compilation_cache
 from ..pump.errors import PumpFileError
@@ -22,6 +26,8 @@ __all__ = [
     "EXIT_ERROR",
     "EXIT_USAGE",
     "UsageError",
+    "parse_axis",
+    "staged_files",
     "add_json_option",
     "add_set_option",
     "add_pump_argument",
@@ -42,6 +48,83 @@ EXIT_USAGE = 2
 
 class UsageError(ValueError):
     """A command-line value that makes no sense (exit code 2, one line, no traceback)."""
+
+
+# More points than this on one axis is almost surely a typo in the step.
+MAX_AXIS_POINTS = 10_000
+
+
+def parse_axis(option: str, text: str) -> list[float]:
+    """Values of a grid axis: comma-separated items, each a number or a range
+    ``start:stop:step`` (``1000:3500:500``, ``30,60``, ``50:250:50,300``).
+
+    A range includes ``stop`` when it lies on the grid (within a millionth of a step), and its
+    values are rounded to 12 significant digits so that ``0.1:0.3:0.1`` gives the decimals
+    typed. Raises :class:`UsageError` naming the option for an empty item, a non-number, a
+    range that is not ``start:stop:step`` with step > 0 and stop >= start, a repeated value,
+    or more than ``MAX_AXIS_POINTS`` values.
+    """
+    allowed = "allowed: numbers a,b,c and/or ranges start:stop:step (step > 0, stop >= start)"
+
+    def number(part: str, what: str) -> float:
+        try:
+            x = float(part)
+        except ValueError:
+            raise UsageError(
+                f"{option} {text!r}: {what} {part!r} is not a number; {allowed}"
+            ) from None
+        if not math.isfinite(x):
+            raise UsageError(f"{option} {text!r}: {what} {part!r} is not finite; {allowed}")
+        return x
+
+    out: list[float] = []
+    for item in str(text).split(","):
+        item = item.strip()
+        if not item:
+            raise UsageError(f"{option} {text!r}: an empty item; {allowed}")
+        parts = item.split(":")
+        if len(parts) == 1:
+            out.append(number(item, "value"))
+        elif len(parts) != 3:
+            raise UsageError(f"{option} {text!r}: {item!r} is not start:stop:step; {allowed}")
+        else:
+            names = ("start", "stop", "step")
+            start, stop, step = (number(q.strip(), w) for q, w in zip(parts, names, strict=True))
+            if step <= 0.0:
+                raise UsageError(f"{option} {text!r}: step {step:g} must be > 0; {allowed}")
+            if stop < start:
+                raise UsageError(f"{option} {text!r}: stop {stop:g} is below start {start:g}")
+            count = math.floor((stop - start) / step + 1e-6) + 1
+            if count > MAX_AXIS_POINTS:
+                raise UsageError(
+                    f"{option} {text!r}: {count} values; allowed: at most {MAX_AXIS_POINTS}"
+                )
+            # start + k step (multiplied, not accumulated), rounded to the decimals typed
+            out.extend(float(f"{start + k * step:.12g}") for k in range(count))
+        if len(out) > MAX_AXIS_POINTS:
+            raise UsageError(f"{option}: over {MAX_AXIS_POINTS} values")
+    if len(set(out)) != len(out):
+        raise UsageError(f"{option} {text!r}: a value appears twice")
+    return out
+
+
+def staged_files(folder, draw: Callable[[Path], Iterable], prefix: str = "gpjax-pump") -> list:
+    """Run ``draw(stage)``, which writes files into a hidden staging folder inside ``folder``
+    and returns their paths, then move them into ``folder`` only once all are written: a
+    failure half-way leaves none of them behind. Returns the final paths (as strings)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{prefix}.", dir=folder))
+    try:
+        made = list(draw(stage))
+        final = []
+        for path in made:
+            target = folder / Path(path).name
+            os.replace(path, target)
+            final.append(str(target))
+        return final
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

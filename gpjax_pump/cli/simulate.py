@@ -11,12 +11,16 @@ The operating point is checked before any work; figures are written whole or not
 from __future__ import annotations
 
 import argparse
-import shutil
-import tempfile
 import time
-from pathlib import Path
 
-from .common import add_json_option, add_pump_argument, emit, info, load_pump_from_args
+from .common import (
+    add_json_option,
+    add_pump_argument,
+    emit,
+    info,
+    load_pump_from_args,
+    staged_files,
+)
 from .geometry import _output_dir
 
 __all__ = ["register", "run"]
@@ -90,19 +94,17 @@ def run(args: argparse.Namespace) -> int:
             f"{pump.name}: {args.speed_rpm:g} rpm, {args.pressure_bar:g} bar, "
             f"{args.temperature_c:g} degC"
         )
-        plot_dir.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=plot_dir, prefix=".simulate-") as tmp:
-            made = simulate_figures(
+        files = staged_files(
+            plot_dir,
+            lambda stage: simulate_figures(
                 res,
-                tmp,
+                stage,
                 teeth=pump.gears.teeth,
                 title=title,
                 bearing=JournalBearing.from_spec(pump.bearings),
-            )
-            for path in made:
-                target = plot_dir / Path(path).name
-                shutil.move(str(path), target)
-                files.append(str(target))
+            ),
+            prefix="simulate",
+        )
     payload = {
         "source": str(args.pump),
         "overrides": list(args.overrides),

@@ -18,8 +18,6 @@ import argparse
 import json
 import math
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 from .common import (
@@ -29,58 +27,13 @@ from .common import (
     emit,
     info,
     load_pump_from_args,
+    parse_axis,
+    staged_files,
     to_jsonable,
 )
 from .geometry import _output_dir
 
-__all__ = ["parse_axis", "register", "run"]
-
-# More points than this on one axis is almost surely a typo in the step.
-MAX_AXIS_POINTS = 10_000
-
-
-def parse_axis(option: str, text: str) -> list[float]:
-    """Values of a grid axis from ``start:stop:step``, ``a,b,c`` or one number.
-
-    A range includes ``stop`` when it lies on the grid (within a millionth of a step). Raises
-    :class:`UsageError` naming the option for anything else.
-    """
-    s = str(text).strip()
-    allowed = "allowed: start:stop:step (step > 0, stop >= start), a,b,c or a number"
-
-    def number(part: str, what: str) -> float:
-        try:
-            x = float(part)
-        except ValueError:
-            msg = f"{option} {text!r}: {what} {part!r} is not a number; {allowed}"
-            raise UsageError(msg) from None
-        if not math.isfinite(x):
-            raise UsageError(f"{option} {text!r}: {what} {part!r} is not finite; {allowed}")
-        return x
-
-    if not s:
-        raise UsageError(f"{option}: empty; {allowed}")
-    if ":" in s:
-        parts = s.split(":")
-        if len(parts) != 3:
-            raise UsageError(f"{option} {text!r}: a range has three parts; {allowed}")
-        names = ("start", "stop", "step")
-        start, stop, step = (number(p.strip(), w) for p, w in zip(parts, names, strict=True))
-        if step <= 0.0:
-            raise UsageError(f"{option} {text!r}: step {step:g} must be > 0; {allowed}")
-        if stop < start:
-            raise UsageError(f"{option} {text!r}: stop {stop:g} is below start {start:g}")
-        count = math.floor((stop - start) / step + 1e-6) + 1
-        if count > MAX_AXIS_POINTS:
-            raise UsageError(
-                f"{option} {text!r}: {count} values; allowed: at most {MAX_AXIS_POINTS}"
-            )
-        # start + k step, rounded so 0.1-type steps give the decimals the user typed
-        return [float(f"{start + k * step:.12g}") for k in range(count)]
-    values = [number(p.strip(), "value") for p in s.split(",")]
-    if len(values) > MAX_AXIS_POINTS:
-        raise UsageError(f"{option}: {len(values)} values; allowed: at most {MAX_AXIS_POINTS}")
-    return values
+__all__ = ["register", "run"]
 
 
 def _chunk_size(text):
@@ -185,15 +138,12 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plot:
         from ..plots.sweep import sweep_figures
 
-        stage = Path(tempfile.mkdtemp(prefix=".sweep-plots.", dir=out_dir))
-        try:
-            drawn, notes = sweep_figures(res, stage, title=name)
-            for path in drawn:
-                target = out_dir / Path(path).name
-                os.replace(path, target)
-                plots.append(str(target))
-        finally:
-            shutil.rmtree(stage, ignore_errors=True)
+        def draw(stage):
+            drawn, found = sweep_figures(res, stage, title=name)
+            notes.extend(found)
+            return drawn
+
+        plots = staged_files(out_dir, draw, prefix="sweep-plots")
     for note in notes:
         info(f"note: {note}")
 

@@ -186,6 +186,7 @@ def integrate(
     t0=0.0,
     tol: float = 1e-6,
     max_attempts: int = 200,
+    sample_monodromy: bool = False,
 ):
     """Integrate y' = f(node, y) over ``span`` on the graded grid of :func:`step_nodes`.
 
@@ -193,8 +194,11 @@ def integrate(
     converge below ``tol`` is redone by adaptive sub-steps (which need ``make_node`` to
     evaluate f's nodes at other angles). Returns (y_end, monodromy or None, max accepted stage
     residual, samples or None) where samples are the states at the ends of the uniform steps,
-    (steps, n) (the graded start counts as one uniform step).
+    (steps, n) (the graded start counts as one uniform step). With ``sample_monodromy`` (and
+    ``sensitivity``) the samples are a pair (states, their derivatives with respect to y0,
+    (steps, n, n)).
     """
+    keep_m = sensitivity and samples and sample_monodromy
     nodes, hs = nodes
     n = y0.shape[0]
     starts = t0 + jnp.concatenate([jnp.zeros(1), jnp.cumsum(hs)[:-1]])
@@ -216,10 +220,12 @@ def integrate(
                 S1 = jnp.where(ok, S1, S2)
         if sensitivity:
             M = S1 @ M
-        return (y1, M), (res, y1 if samples else None)
+        return (y1, M), (res, y1 if samples else None, M if keep_m else None)
 
     M0 = jnp.eye(n) if sensitivity else None
-    (y_end, M), (res, ys) = jax.lax.scan(body, (y0, M0), (nodes, hs, starts))
+    (y_end, M), (res, ys, Ms) = jax.lax.scan(body, (y0, M0), (nodes, hs, starts))
     if samples:
         ys = ys[len(GRADING) - 1 :]
+    if keep_m:
+        ys = (ys, Ms[len(GRADING) - 1 :])
     return y_end, M, jnp.max(res), ys

@@ -105,12 +105,19 @@ def steady_result(
     opts: st.SolverOptions,
     sol: st.PeriodicSolution,
     displacement,
+    samples=None,
 ) -> HydraulicResult:
-    """Reduce a periodic solution to the engineer's outputs (jit- and vmap-able)."""
+    """Reduce a periodic solution to the engineer's outputs (jit- and vmap-able).
+
+    ``samples``: the pressures (Pa) of the pitch from ``sol.p0`` at the ends of its uniform
+    steps, when the caller has them already (the coupled solve's last pitch); otherwise that
+    pitch is integrated here.
+    """
     z = hyd.teeth
     steps = opts.steps
     alpha = 2.0 * np.pi / z
-    p = _pitch_samples(hyd, op, opts, sol.p0)  # (steps, n_cv), at phi_k = (k + 1) alpha/steps
+    # (steps, n_cv), at phi_k = (k + 1) alpha / steps
+    p = _pitch_samples(hyd, op, opts, sol.p0) if samples is None else samples
     phi_pitch = alpha * (np.arange(steps) + 1.0) / steps
     flows = jax.vmap(lambda ph, pp: hyd.flows(ph, pp, op))(jnp.asarray(phi_pitch), p)
     fluid = hyd.oil.at(op.temperature)

@@ -112,9 +112,10 @@ def pitch_map(
     opts: SolverOptions,
     sensitivity: bool,
     samples: bool = False,
+    sample_monodromy: bool = False,
 ):
     """Integrate one pitch from phi = 0 in the log-pressure state; returns
-    (s_end, monodromy, stage residual, samples)."""
+    (s_end, monodromy, stage residual, samples) (samples as in :func:`.integrate.integrate`)."""
     alpha = 2.0 * np.pi / hyd.teeth
     fluid = hyd.oil.at(op.temperature)
     nodes = ig.step_nodes(hyd.node, 0.0, alpha, opts.steps)
@@ -136,6 +137,7 @@ def pitch_map(
         samples,
         make_node=hyd.node,
         tol=opts.stage_tol,
+        sample_monodromy=sample_monodromy,
     )
 
 
@@ -201,6 +203,30 @@ class PeriodicSolution(eqx.Module):
         return self.result == CONVERGED
 
 
+def residual_bar(s, R):
+    """The pitch-to-pitch mismatch in pressure (bar): p_air |R| to first order."""
+    return jnp.max(jnp.abs(R) * u.P_ATM * jnp.exp(s)) / u.BAR
+
+
+def newton_step(M, S, R):
+    """The Newton correction of the log state from the monodromy ``M`` and the residual ``R``,
+    limited to a factor e^1.5 on any absolute pressure; a relaxation pitch (S^T R) where the
+    linear solve fails."""
+    ds = jnp.linalg.solve(M - S, -R)
+    ds = ds / jnp.maximum(1.0, jnp.max(jnp.abs(ds)) / 1.5)
+    return jnp.where(jnp.all(jnp.isfinite(ds)), ds, S.T @ R)
+
+
+def relax(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s, pitches):
+    """``pitches`` plain pitches s <- S^T P(s) (the transient, relabelled; may be traced)."""
+    S = jnp.asarray(shift_matrix(hyd.teeth))
+
+    def one(_, s):
+        return S.T @ pitch_map(hyd, op, s, opts, sensitivity=False)[0]
+
+    return jax.lax.fori_loop(0, pitches, one, s)
+
+
 def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start, warmup):
     """Newton on R(s) = P(s) - S s, globalised: a trial state that does not lower the residual
     is pulled back toward the last accepted state (step halved), and after three halvings the
@@ -210,16 +236,9 @@ def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start, w
     S = jnp.asarray(shift_matrix(z))
     tol = opts.tol_bar
 
-    def residual_bar(s, R):
-        # The mismatch in pressure: p_air |dR| to first order.
-        return jnp.max(jnp.abs(R) * u.P_ATM * jnp.exp(s)) / u.BAR
-
-    def relax(_, s):
-        return S.T @ pitch_map(hyd, op, s, opts, sensitivity=False)[0]
-
-    # A few plain pitches first (s <- S^T P(s), the transient relabelled): they settle the fast
-    # chamber modes the initial guess gets wrong, from where Newton converges in a few steps.
-    s_start = jax.lax.fori_loop(0, warmup, relax, s_start)
+    # A few plain pitches first: they settle the fast chamber modes the initial guess gets
+    # wrong, from where Newton converges in a few steps.
+    s_start = relax(hyd, op, opts, s_start, warmup)
     n = 2 * z + 2
 
     def cond(c):
@@ -234,10 +253,7 @@ def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start, w
         better = jnp.isfinite(res) & ((res < res_acc) | (k == 0))
 
         def accept(_):
-            ds = jnp.linalg.solve(M - S, -R)
-            # At most a factor e^1.5 on any absolute pressure per iteration.
-            ds = ds / jnp.maximum(1.0, jnp.max(jnp.abs(ds)) / 1.5)
-            ds = jnp.where(jnp.all(jnp.isfinite(ds)), ds, S.T @ R)
+            ds = newton_step(M, S, R)
             return s_try, R, res, M, ds, jnp.asarray(1.0), s_try + ds, sr
 
         def reject(_):

@@ -761,8 +761,8 @@ FIELDS: tuple[FieldSpec, ...] = (
         ("numerics", "coupling_max_iter"),
         1,
         200,
-        default=20,
-        doc="most outer iterations of the eccentricity coupling",
+        default=30,
+        doc="most iterations (one pitch each) of the joint orbit and eccentricity loop",
     ),
 )
 
