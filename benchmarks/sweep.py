@@ -3,10 +3,11 @@
     .venv/bin/python benchmarks/sweep.py [--quick]
 
 - **B2** (in this process): the 60-point map of ref-8.2cc (1000..3500 rpm step 500 x 50..250 bar
-  step 50 x 30, 60 degC) solved by :func:`gpjax_pump.sweep.sweep` (one vmapped chunk over the
-  devices) against a Python loop over the jitted single-point :func:`gpjax_pump.simulate.solve`,
-  each timed after its compilation (a first call of the same shape, not timed). The two tables
-  are compared (max relative difference of the flow). ``--quick``: 2 x 2 x 1 points.
+  step 50 x 30, 60 degC) solved by :func:`gpjax_pump.sweep.sweep` (one chunk over the
+  devices, batched the sweep's default way, ``batch="auto"``, and also vmapped) against a
+  Python loop over the jitted single-point :func:`gpjax_pump.simulate.solve`, each timed after
+  its compilation (a first call of the same shape, not timed). The tables are compared (max
+  relative difference of the flow). ``--quick``: 2 x 2 x 1 points.
 - **B4** (fresh subprocesses): ``gpjax-pump sweep`` of a small grid in chunks of equal size,
   twice with the same empty persistent cache (``GPJAX_PUMP_CACHE_DIR`` in a temporary folder):
   cold, then warm. A chunk after the first is pure computation, so the first chunk's excess
@@ -68,14 +69,19 @@ def b2(grid):
     n = len(pts)
     log(f"B2: {n} points; model built in {build_s:.1f} s")
 
-    t = time.perf_counter()
-    first = sweep(pump, *grid, model=model, progress=False)
-    batched_compile_s = time.perf_counter() - t
-    log(f"B2: batched, first call (compiles) {batched_compile_s:.1f} s")
-    t = time.perf_counter()
-    batched = sweep(pump, *grid, model=model, progress=False)
-    batched_s = time.perf_counter() - t
-    log(f"B2: batched {batched_s:.1f} s ({batched_s / n:.2f} s a point)")
+    runs = {}
+    for mode in ("auto", "vmap"):
+        t = time.perf_counter()
+        first = sweep(pump, *grid, model=model, progress=False, batch=mode)
+        compile_s = time.perf_counter() - t
+        log(f"B2: batched ({first.batch}), first call (compiles) {compile_s:.1f} s")
+        t = time.perf_counter()
+        again = sweep(pump, *grid, model=model, progress=False, batch=mode)
+        seconds = time.perf_counter() - t
+        log(f"B2: batched ({again.batch}) {seconds:.1f} s ({seconds / n:.2f} s a point)")
+        runs[mode] = (first, again, compile_s, seconds)
+    first, batched, batched_compile_s, batched_s = runs["auto"]
+    vmapped, vmap_s = runs["vmap"][1], runs["vmap"][3]
 
     op = lambda p: sim.operating_point(p[0], p[1], 0.0, p[2])  # noqa: E731
     t = time.perf_counter()
@@ -101,7 +107,14 @@ def b2(grid):
         "batched_first_call_seconds": batched_compile_s,
         "batched_seconds": batched_s,
         "batched_seconds_per_point": batched_s / n,
+        "batched_mode": batched.batch,
         "batched_chunk_size": batched.chunk_size,
+        "vmap_first_call_seconds": runs["vmap"][2],
+        "vmap_seconds": vmap_s,
+        "vmap_seconds_per_point": vmap_s / n,
+        "speedup_vmap_vs_loop": loop_s / vmap_s,
+        "converged_vmap": vmapped.converged,
+        "max_flow_rel_diff_vmap": float(np.max(np.abs(vmapped.column("flow_lpm") / flow_l - 1.0))),
         "batched_devices": batched.devices,
         "single_first_call_seconds": single_compile_s,
         "loop_seconds": loop_s,
@@ -182,6 +195,8 @@ def main(argv=None):
         "b2_seconds_per_point": r2["batched_seconds_per_point"],
         "b2_loop_seconds_per_point": r2["loop_seconds_per_point"],
         "b2_speedup_vs_loop": r2["speedup_batched_vs_loop"],
+        "b2_batch_mode": r2["batched_mode"],
+        "b2_vmap_seconds": r2["vmap_seconds"],
         "b4_cold_compile_seconds": r4["cold"]["solve_compile_seconds"],
         "b4_cold_start_seconds": r4["cold"]["start_seconds"],
         "b4_warm_start_seconds": r4["warm"]["start_seconds"],

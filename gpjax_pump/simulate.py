@@ -36,10 +36,12 @@ from .pump.errors import PumpFileError
 from .pump.model import Pump
 
 __all__ = [
+    "BATCH_MODES",
     "MechanicsOptions",
     "Model",
     "OperatingPoint",
     "PumpResult",
+    "batch_mode",
     "build_model",
     "check_operating_point",
     "operating_point",
@@ -97,14 +99,33 @@ def build_model(
     )
 
 
-def _batched(fn, model, op, *extra):
+BATCH_MODES = ("auto", "vmap", "map")
+
+
+def batch_mode(batch: str) -> str:
+    """The way a batch of operating points is solved: ``"vmap"`` vectorises the points (every
+    member runs the loops of the slowest; what an accelerator wants), ``"map"`` runs them one
+    after the other inside the one compiled program (``jax.lax.map``: each point stops at its
+    own convergence). ``"auto"``: ``"map"`` on a CPU, where vectorising these small dense
+    systems gains nothing and the waiting costs (benchmarks/sweep.py), else ``"vmap"``."""
+    if batch not in BATCH_MODES:
+        raise ValueError(f"batch = {batch!r}; allowed: one of {', '.join(BATCH_MODES)}")
+    if batch == "auto":
+        return "map" if jax.default_backend() == "cpu" else "vmap"
+    return batch
+
+
+def _batched(fn, model, op, *extra, batch="auto"):
     fields = jnp.broadcast_arrays(op.speed, op.p_suction, op.p_delivery, op.temperature)
     shape = fields[0].shape
     if shape == ():
         return fn(model, op, *extra)
     flat = OperatingPoint(*(jnp.reshape(x, (-1,)) for x in fields))
-    axes = (None, 0) + (None,) * len(extra)
-    out = jax.vmap(fn, in_axes=axes)(model, flat, *extra)
+    if batch_mode(batch) == "map":
+        out = jax.lax.map(lambda o: fn(model, o, *extra), flat)
+    else:
+        axes = (None, 0) + (None,) * len(extra)
+        out = jax.vmap(fn, in_axes=axes)(model, flat, *extra)
     return jax.tree_util.tree_map(lambda x: jnp.reshape(x, shape + x.shape[1:]), out)
 
 
@@ -115,10 +136,11 @@ def _solve_hydraulics(model: Model, op: OperatingPoint) -> HydraulicResult:
 
 
 @eqx.filter_jit
-def solve_hydraulics(model: Model, op: OperatingPoint) -> HydraulicResult:
+def solve_hydraulics(model: Model, op: OperatingPoint, batch: str = "auto") -> HydraulicResult:
     """The hydraulic steady state at ``op`` with the gears held at the model's micromotion; a
-    batched ``op`` (arrays of equal shape) is vmapped, the batch axis leading every output."""
-    return _batched(_solve_hydraulics, model, op)
+    batched ``op`` (arrays of equal shape) is solved as ``batch`` says (:func:`batch_mode`),
+    the batch axis leading every output."""
+    return _batched(_solve_hydraulics, model, op, batch=batch)
 
 
 def _solve(model: Model, op: OperatingPoint, ecc0) -> cp.PumpResult:
@@ -134,9 +156,11 @@ def _solve(model: Model, op: OperatingPoint, ecc0) -> cp.PumpResult:
 
 
 @eqx.filter_jit
-def solve(model: Model, op: OperatingPoint, ecc0=None) -> cp.PumpResult:
+def solve(model: Model, op: OperatingPoint, ecc0=None, batch: str = "auto") -> cp.PumpResult:
     """The coupled steady state at ``op`` (pressures, flows, forces, torques, bearings); a
-    batched ``op`` (arrays of equal shape) is vmapped, the batch axis leading every output.
+    batched ``op`` (arrays of equal shape) is solved as ``batch`` says (:func:`batch_mode`:
+    vmapped on an accelerator, one point after the other in the compiled program on a CPU),
+    the batch axis leading every output.
 
     ``ecc0`` (2, 2): starting journal eccentricities in m (default
     :func:`gpjax_pump.coupling.default_start`).
@@ -144,7 +168,7 @@ def solve(model: Model, op: OperatingPoint, ecc0=None) -> cp.PumpResult:
     if ecc0 is None:
         ecc0 = cp.default_start(model.pump)
     ecc0 = jnp.asarray(ecc0, dtype=jnp.float64)
-    return _batched(_solve, model, op, ecc0)
+    return _batched(_solve, model, op, ecc0, batch=batch)
 
 
 def check_operating_point(

@@ -2,7 +2,9 @@
 
 :func:`sweep` builds the pump's model once, checks the whole grid before any work, and solves it
 in equal chunks through :func:`gpjax_pump.simulate.solve` (the same jitted function a single
-point uses, vmapped over the chunk), each chunk sharded across ``jax.devices()``. Every chunk has
+point uses, batched over the chunk: vmapped on an accelerator, mapped point by point inside the
+compiled program on a CPU, see :func:`gpjax_pump.simulate.batch_mode`), each chunk sharded
+across ``jax.devices()``. Every chunk has
 the same shape, so the solve compiles once: the last one is padded by repeating a point, and
 the padding is dropped. Each point becomes one flat row of engineering values
 (:func:`to_engineering`'s dict with its nested keys flattened, see :func:`flatten_row`).
@@ -153,6 +155,7 @@ class SweepResult:
         chunk_seconds: wall time of each chunk (the first one includes the compilation), s.
         chunk_size: points per chunk (padding included); devices: how many devices shared it.
         source: the pump's name (or its file) as given.
+        batch: how each device solved its points ("vmap" or "map").
     """
 
     rows: list
@@ -166,6 +169,7 @@ class SweepResult:
     chunk_size: int
     devices: int
     source: str
+    batch: str = "vmap"
 
     @property
     def points(self) -> int:
@@ -208,6 +212,7 @@ class SweepResult:
             "chunk_seconds": list(self.chunk_seconds),
             "chunk_size": self.chunk_size,
             "devices": self.devices,
+            "batch": self.batch,
             "columns": list(self.columns),
         }
 
@@ -242,7 +247,8 @@ def _check_finite(row: dict) -> dict:
 class _Sharder:
     """Puts a chunk's operating point across the devices and the model on all of them."""
 
-    def __init__(self, devices: Sequence):
+    def __init__(self, devices: Sequence, batch: str = "vmap"):
+        self.batch_mode = batch
         self.devices = list(devices)
         self.n = len(self.devices)
         self.multi = self.n > 1
@@ -255,8 +261,8 @@ class _Sharder:
 
     def solve(self, model, op):
         if not self.multi:
-            return sim.solve(model, op)
-        return _sharded_solve(model, op, self.mesh)
+            return sim.solve(model, op, batch=self.batch_mode)
+        return _sharded_solve(model, op, self.mesh, self.batch_mode)
 
     def model(self, model):
         if not self.multi:
@@ -282,7 +288,7 @@ class _Sharder:
 
 
 @eqx.filter_jit
-def _sharded_solve(model, op, mesh):
+def _sharded_solve(model, op, mesh, batch):
     # Each device runs the single-device solve on its own shard (shard_map), rather than
     # letting XLA partition the vmapped program: that keeps every device's program the one a
     # single device compiles (XLA:CPU's FFT rejects the layouts the auto-partitioner picks), and
@@ -292,7 +298,7 @@ def _sharded_solve(model, op, mesh):
     arrays, static = eqx.partition(model, eqx.is_array)
 
     def local(arrays, op):
-        return sim.solve(eqx.combine(arrays, static), op)
+        return sim.solve(eqx.combine(arrays, static), op, batch=batch)
 
     return jax.shard_map(
         local,
@@ -353,6 +359,7 @@ def sweep(
     *,
     devices: Sequence | None = None,
     source: str | None = None,
+    batch: str = "auto",
 ) -> SweepResult:
     """The steady state at every point of speed x delivery pressure x temperature.
 
@@ -370,6 +377,9 @@ def sweep(
         devices: the devices to shard over (default ``jax.devices()``, global under
             ``jax.distributed``).
         source: how to name the pump in the result (default its name).
+        batch: how a device solves its points (:func:`gpjax_pump.simulate.batch_mode`):
+            ``"vmap"`` vectorised, ``"map"`` one after the other in the compiled program,
+            ``"auto"`` map on a CPU and vmap on an accelerator.
 
     Returns:
         A :class:`SweepResult` (rows in grid order).
@@ -377,13 +387,14 @@ def sweep(
     Raises:
         PumpFileError: a grid value outside the model's limits (before any work), naming the
             field, the value and the allowed range.
-        ValueError: an empty axis or a chunk size below 1.
+        ValueError: an empty axis, a chunk size below 1 or an unknown batch mode.
     """
+    mode = sim.batch_mode(batch)
     pts = grid_points(speeds_rpm, pressures_bar, temperatures_C)
     sim.check_operating_point(pts[:, 0], pts[:, 1], p_suction_bar, pts[:, 2])
     if chunk_size is not None and int(chunk_size) < 1:
         raise ValueError(f"sweep: chunk_size = {chunk_size!r}; allowed: an integer >= 1")
-    sharder = _Sharder(jax.devices() if devices is None else devices)
+    sharder = _Sharder(jax.devices() if devices is None else devices, mode)
     n = len(pts)
     size = min(n, DEFAULT_CHUNK_PER_DEVICE * sharder.n) if chunk_size is None else int(chunk_size)
     size = min(size, n)
@@ -456,4 +467,5 @@ def sweep(
         chunk_size=size,
         devices=sharder.n,
         source=str(source if source is not None else (getattr(pump, "name", "") or "pump")),
+        batch=mode,
     )

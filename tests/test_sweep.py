@@ -158,6 +158,19 @@ def test_batched_sweep_agrees_with_single_solves(swept, model):
     assert flow.dtype == float and flow[1] > flow[0]  # twice the speed, more flow
 
 
+def test_vmapped_batch_agrees_with_the_mapped_one(pump, model, swept):
+    """On a CPU the sweep maps its points one by one inside the compiled program; an
+    accelerator vectorises them (vmap), every member running the loops of the slowest. The
+    two must give the same table."""
+    assert swept.batch == "map"  # the CPU default (simulate.batch_mode)
+    vm = sweep(pump, SPEEDS, PRESSURE, TEMPERATURE, model=model, progress=False, batch="vmap")
+    assert vm.batch == "vmap" and vm.converged == 2
+    for a, b in zip(vm.rows, swept.rows, strict=True):
+        _assert_rows_close(a, b)
+    with pytest.raises(ValueError, match="batch"):
+        sweep(pump, SPEEDS, PRESSURE, TEMPERATURE, model=model, progress=False, batch="pmap")
+
+
 def test_chunks_pad_to_one_shape_and_drop_the_padding(pump, model, swept):
     calls = []
     res = sweep(

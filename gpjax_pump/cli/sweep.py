@@ -87,6 +87,13 @@ def register(subparsers) -> argparse.ArgumentParser:
         metavar="N",
         help="points solved together (default: all, up to 64 per device)",
     )
+    parser.add_argument(
+        "--batch",
+        default="auto",
+        choices=("auto", "vmap", "map"),
+        help="how a device solves its points: vectorised (vmap), one after the other in the "
+        "compiled program (map), or auto (map on a CPU, vmap on an accelerator)",
+    )
     parser.add_argument("--no-plot", action="store_true", help="write no figures")
     add_json_option(parser)
     parser.set_defaults(handler=run)
@@ -130,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
         p_suction_bar=args.suction_bar,
         chunk_size=chunk,
         source=str(args.pump),
+        batch=args.batch,
     )
 
     out_dir.mkdir(parents=True, exist_ok=True)
