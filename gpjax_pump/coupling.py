@@ -157,8 +157,8 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     error after a Newton step is quadratic, so G is nearly exact while the orbit converges,
     and the loop takes about as many pitches as the bearings' fixed point needs iterations,
     instead of a periodic solve (two or three pitches) for each. (Measured on ref-8.2cc: 5-10
-    pitches over 500-3500 rpm, 20-280 bar, 20-100 C, where the nested scheme took 12-16 and a
-    globalised hydraulic Newton alone needed 25 at a cavitating point.)
+    iterations over 500-3500 rpm, 20-280 bar, 20-100 C; at 2000 rpm 150 bar 6 iterations and
+    9 pitches in all, where a periodic solve per evaluation of G integrated 16.)
 
     It stops when the pitch mismatch is below the hydraulic tolerance and the eccentricity
     change below the coupling tolerance at the same evaluation, whose results are the answer.
