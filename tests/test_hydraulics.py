@@ -198,6 +198,20 @@ def test_flank_formulations_differ_as_the_thesis_appendix_says(model, nominal, r
 # --- failure, inputs and the command line -------------------------------------------------------
 
 
+def test_trapped_peak_stays_below_the_state_bound(model):
+    """At high speed and low delivery pressure the trapped volume peaks at many times the
+    delivery pressure. The solver's state bound (which also caps the pressure the right-hand
+    side sees) must lie above that peak, or it falsifies the orbit; at 3500 rpm, 50 bar, 30 C
+    the peak is about 600 bar, above the old 4 p_D + 200 bar bound."""
+    op = _point(3500.0, 50.0, t=30.0)
+    res = sim.solve_hydraulics(model, op)
+    assert bool(res.converged)
+    peak = float(res.chamber_pressure_max)
+    assert peak > 4.0 * 50.0 * u.BAR + 200.0 * u.BAR  # the case the old bound got wrong
+    bound = float(st.from_log(st._clip(jnp.asarray(1e3), op), model.hydraulics.oil.vapour_floor))
+    assert peak < 0.5 * bound
+
+
 def test_unconverged_point_is_flagged_not_nan(model):
     """Formulation 2 with c_q,max = 0.1 seals the trapped half-volumes so well that their
     pressure runs away past every bound (thousands of bar): the solve cannot converge, and the

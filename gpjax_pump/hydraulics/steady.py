@@ -100,8 +100,14 @@ def _dlog_dp(p_pa, w):
 
 
 def _clip(s, op: OperatingPoint):
-    """Keep trial states inside [1e-9 atm, 4 p_delivery + 200 bar] (no overflow of exp)."""
-    top = jnp.log((4.0 * jnp.maximum(op.p_delivery, op.p_suction) + 200.0 * u.BAR) / u.P_ATM)
+    """Keep states inside [1e-9 atm, 10 p_delivery + 2000 bar] (no overflow of exp).
+
+    The bound also caps the pressure the right-hand side sees, so it must lie well above any
+    physical pressure: a trapped volume squeezed through a tight flank gap peaks at many times
+    the delivery pressure (over 900 bar at 50 bar delivery on ref-8.2cc at 3000 rpm, 30 C, with
+    a tighter flank law), and a cap below the peak both falsifies the orbit and stops Newton
+    from converging to it (the cap was 4 p_delivery + 200 bar until that showed)."""
+    top = jnp.log((10.0 * jnp.maximum(op.p_delivery, op.p_suction) + 2000.0 * u.BAR) / u.P_ATM)
     return jnp.clip(s, -20.7, top)
 
 
