@@ -360,6 +360,7 @@ def sweep(
     devices: Sequence | None = None,
     source: str | None = None,
     batch: str = "auto",
+    geometry=None,
 ) -> SweepResult:
     """The steady state at every point of speed x delivery pressure x temperature.
 
@@ -377,6 +378,7 @@ def sweep(
         devices: the devices to shard over (default ``jax.devices()``, global under
             ``jax.distributed``).
         source: how to name the pump in the result (default its name).
+        geometry: the pump's built geometry, when ``model`` is not given (default: built here).
         batch: how a device solves its points (:func:`gpjax_pump.simulate.batch_mode`):
             ``"vmap"`` vectorised, ``"map"`` one after the other in the compiled program,
             ``"auto"`` map on a CPU and vmap on an accelerator.
@@ -403,7 +405,7 @@ def sweep(
 
     t0 = time.perf_counter()
     if model is None:
-        model = sim.build_model(pump)
+        model = sim.build_model(pump, geometry=geometry)
         jax.block_until_ready(model)
     build_seconds = time.perf_counter() - t0
     placed = sharder.model(model)

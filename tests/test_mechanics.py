@@ -25,6 +25,7 @@ from gpjax_pump import bearings as jb
 from gpjax_pump import coupling as cp
 from gpjax_pump import simulate as sim
 from gpjax_pump import units as u
+from gpjax_pump.geometry import build as geometry_build
 from gpjax_pump.geometry import chambers as ch
 from gpjax_pump.hydraulics.model import bushing_micromotion, hydraulics
 from gpjax_pump.mechanics import balance as mb
@@ -245,7 +246,8 @@ def test_a_bearing_that_cannot_carry_the_load_is_reported(model):
 
 def test_simulate_command_json(model, monkeypatch, tmp_path):
     monkeypatch.setattr(cli, "enable_compilation_cache", lambda: None)
-    monkeypatch.setattr(sim, "build_model", lambda pump: model)
+    monkeypatch.setattr(sim, "build_model", lambda pump, geometry=None: model)
+    monkeypatch.setattr(geometry_build, "build_geometry", lambda pump: model.geometry)
     buf = io.StringIO()
     with redirect_stdout(buf):
         code = cli.main(

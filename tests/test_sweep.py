@@ -25,6 +25,7 @@ from _shared import built_geometry
 import gpjax_pump.cli as cli
 from gpjax_pump import simulate as sim
 from gpjax_pump.cli.common import UsageError, parse_axis
+from gpjax_pump.geometry import build as geometry_build
 from gpjax_pump.pump.errors import PumpFileError
 from gpjax_pump.sweep import SweepResult, _check_finite, flatten_row, grid_points, sweep
 
@@ -238,7 +239,8 @@ def test_two_devices_give_the_same_table(tmp_path):
 def cli_env(monkeypatch, model):
     # The persistent cache is process-wide: leave it to conftest; reuse the module's model.
     monkeypatch.setattr(cli, "enable_compilation_cache", lambda: None)
-    monkeypatch.setattr(sim, "build_model", lambda pump: model)
+    monkeypatch.setattr(sim, "build_model", lambda pump, geometry=None: model)
+    monkeypatch.setattr(geometry_build, "build_geometry", lambda pump: model.geometry)
 
 
 def test_sweep_command_writes_table_summary_and_figures(cli_env, capsys, tmp_path, swept):

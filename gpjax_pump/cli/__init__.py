@@ -139,8 +139,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_usage(sys.stderr)
         info(f"error: command {args.command!r} registered no handler")
         return EXIT_ERROR
-    if not getattr(args, "no_cache", False):
-        enable_compilation_cache()
+    # The folder (or None) also holds the built geometry of a pump (cli.common.geometry_of).
+    args.cache_dir = None if getattr(args, "no_cache", False) else enable_compilation_cache()
     try:
         code = handler(args)
     except (PumpFileError, UsageError) as exc:

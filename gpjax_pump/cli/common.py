@@ -28,6 +28,7 @@ __all__ = [
     "UsageError",
     "parse_axis",
     "staged_files",
+    "geometry_of",
     "add_json_option",
     "add_set_option",
     "add_pump_argument",
@@ -125,6 +126,23 @@ def staged_files(folder, draw: Callable[[Path], Iterable], prefix: str = "gpjax-
         return final
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def geometry_of(args: argparse.Namespace, pump):
+    """The pump's built geometry: from the disk cache beside the compilation cache when that is
+    on (a second run of the same pump skips the build, :mod:`gpjax_pump.geometry.store`), else
+    built here."""
+    folder = getattr(args, "cache_dir", None)
+    if folder is None:
+        from ..geometry.build import build_geometry
+
+        return build_geometry(pump)
+    from ..geometry.store import load_or_build
+
+    geo, loaded = load_or_build(pump, Path(folder) / "geometry")
+    if loaded and not getattr(args, "json", False):
+        info("geometry tables loaded from the cache")
+    return geo
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

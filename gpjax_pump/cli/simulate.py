@@ -17,6 +17,7 @@ from .common import (
     add_json_option,
     add_pump_argument,
     emit,
+    geometry_of,
     info,
     load_pump_from_args,
     staged_files,
@@ -74,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.json:
         info(f"building the geometry of {pump.name or args.pump} ...")
     t0 = time.perf_counter()
-    model = sim.build_model(pump)
+    model = sim.build_model(pump, geometry=geometry_of(args, pump))
     build_seconds = time.perf_counter() - t0
     if not args.json:
         info("solving the coupled steady state (pressures, forces, bearings) ...")

@@ -15,9 +15,11 @@ temporary folder inside DIR and moved in once all are complete. Exit 1 when any 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
+import time
 from pathlib import Path
 
 from .common import (
@@ -25,6 +27,7 @@ from .common import (
     add_json_option,
     add_pump_argument,
     emit,
+    geometry_of,
     info,
     load_pump_from_args,
     parse_axis,
@@ -129,6 +132,9 @@ def run(args: argparse.Namespace) -> int:
         f"sweeping {name}: {len(speeds)} speeds x {len(pressures)} pressures x "
         f"{len(temps)} temperatures = {len(pts)} points (building the model, then compiling)"
     )
+    t_geo = time.perf_counter()
+    geometry = geometry_of(args, pump)
+    t_geo = time.perf_counter() - t_geo
     res = sweep(
         pump,
         speeds,
@@ -138,7 +144,10 @@ def run(args: argparse.Namespace) -> int:
         chunk_size=chunk,
         source=str(args.pump),
         batch=args.batch,
+        geometry=geometry,
     )
+    # The model's build time includes the geometry's, loaded or built before the sweep.
+    res = dataclasses.replace(res, build_seconds=res.build_seconds + t_geo)
 
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_path = res.to_csv(out_dir / "points.csv")
