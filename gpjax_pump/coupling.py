@@ -15,8 +15,8 @@ eccentricities from it (:func:`_iterate`), so the whole coupled solve costs abou
 pitches as the bearings' fixed point needs iterations (five to ten).
 
 Gradients do not unroll the iterations: at the fixed point, de = (I - dG/de)^-1 dG/dtheta dtheta
-(a custom JVP; the 4 x 4 Jacobian and the parameter tangent come from one batched forward pass
-through G, whose own periodic solve is differentiated implicitly as well).
+and the orbit's ds = (S - M)^-1 dP (a custom JVP, :func:`_coupled_jvp`); the 4 x 4 Jacobian and
+the parameters' tangent come from forward passes through one pitch at the answer.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import jax.scipy.linalg as jsl
 
 from . import bearings as jb
 from .geometry.build import Geometry
@@ -111,17 +112,6 @@ def micromotion(pump: Pump, ecc) -> Micromotion:
     g = pump.housing.bushing_gap
     push = jnp.stack([-g, jnp.zeros_like(g)])
     return Micromotion(offset_1=push + ecc[0], offset_2=push + ecc[1])
-
-
-def _evaluate(pump, geo, op, ecc, p_start, warmup, hopts, mopts):
-    """One evaluation of G at the eccentricities ``ecc``: the orbit at their micromotion, its
-    hydraulic and mechanical results, and the eccentricities the bearings answer with."""
-    mm = micromotion(pump, ecc)
-    hyd = hydraulics(pump, geo, mm)
-    sol = st.periodic_steady_state(hyd, op, hopts, p_start=p_start, warmup=warmup)
-    hres = steady_result(hyd, op, hopts, sol, geo.sealed_displacement)
-    mech = balance(pump, geo, hyd, op, hres.pitch_pressures, mm, hres.flow, mopts)
-    return mech.bearing_offset, hres, mech
 
 
 def _anderson(g_hist, f_hist, count, g, f, m):
@@ -233,8 +223,8 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
         # eccentricities have settled they stay, and the orbit's Newton finishes alone (moving
         # them by less than the tolerance would only perturb it again).
         ecc_new = jnp.where(done | (change <= copts.tol) | ~finite, ecc, nxt)
-        retry = st._clip(s_good + lam_new * ds_good, op)
-        s_new = jnp.where(done, s, jnp.where(finite, st._clip(s + ds, op), retry))
+        retry = st.clip_state(s_good + lam_new * ds_good, op)
+        s_new = jnp.where(done, s, jnp.where(finite, st.clip_state(s + ds, op), retry))
         return (
             k + 1,
             ecc_new,
@@ -284,14 +274,23 @@ def _is_float(x):
 
 @_coupled.def_jvp
 def _coupled_jvp(primals, tangents):
-    """Tangent of the fixed point: de = (I - dG/de)^-1 dG/dtheta, and of every output,
-    d out = dout/dtheta + dout/de de, from forward passes through an evaluation at the answer
-    (the four unit eccentricities, and the parameters' direction)."""
+    """Tangent of the coupled fixed point, implicitly: no iteration is differentiated.
+
+    At the answer (orbit state s, eccentricities e) the pitch map closes, P(s; e, theta) = S s,
+    and the bearings answer e = G(samples(s; e, theta), e, theta). One pitch from s with its
+    monodromy M and its samples' derivatives Y, and a forward pass through the pitch from s
+    held (its end and samples, dP_x and dY_x) give, for a direction x of (e, theta), the
+    orbit's ds_x = (S - M)^-1 dP_x, the samples' dY_x + Y ds_x, and from them, forward through
+    the results and the force balance, dG_x and every output's tangent. The four unit
+    eccentricities give J = dG/de (once, whatever the parameters' tangents), and
+    de = (I - J)^-1 dG_theta. The solve is not run again at the answer (the tangent before
+    this took a Newton pass there, then a pitch of samples, and differentiated both).
+    """
     pump, geo, op, ecc0, hopts, mopts, copts = primals
     out = _coupled(pump, geo, op, ecc0, hopts, mopts, copts)
-    ecc, hres = out[0], out[1]
+    ecc, hres, mech = out[0], out[1], out[2]
+    sol = jax.lax.stop_gradient(hres.solution)
     ecc_s = jax.lax.stop_gradient(ecc)
-    p0_s = jax.lax.stop_gradient(hres.solution.p0)
 
     # Differentiate through the floating-point leaves only (integer leaves have no tangent).
     theta = (pump, geo, op)
@@ -309,28 +308,52 @@ def _coupled_jvp(primals, tangents):
 
     t_theta = tuple(tangent_of(t, d) for t, d in zip(tangents[:3], diff, strict=True))
 
-    def F(e, d):
+    def system(x):
+        e, d = x
         pu, ge, o = eqx.combine(d, rest)
-        g, h, m = _evaluate(pu, ge, o, e, p0_s, 0, hopts, mopts)
+        return hydraulics(pu, ge, micromotion(pu, e)), o
+
+    hyd, _ = system((ecc_s, diff))
+    w = hyd.oil.vapour_floor
+    s = jax.lax.stop_gradient(st.to_log(sol.p0, w))
+    _, M, _, (ys, Ys) = jax.lax.stop_gradient(
+        st.pitch_map(hyd, op, s, hopts, sensitivity=True, samples=True, sample_monodromy=True)
+    )
+    # Factorised once, outside the batched tangents (jaxlib's batched LU on the CPU can
+    # deadlock its thread pool).
+    orbit_lu = jsl.lu_factor(jnp.asarray(st.shift_matrix(geo.teeth)) - M)
+
+    def outputs(s_, ys_, x):
+        e, d = x
+        (hy, o), (pu, ge, _) = system(x), eqx.combine(d, rest)
+        wv = hy.oil.vapour_floor
+        so = eqx.tree_at(lambda v: v.p0, sol, st.from_log(s_, wv))
+        h = steady_result(hy, o, hopts, so, ge.sealed_displacement, st.from_log(ys_, wv))
+        mm = micromotion(pu, e)
+        m = balance(pu, ge, hy, o, h.pitch_pressures, mm, h.flow, mopts)
         # Integer leaves (codes, counts) carry no tangent: keep only the floats.
-        return g, eqx.filter((h, m), _is_float)
+        return m.bearing_offset, eqx.filter((h, m), _is_float)
 
-    # dG/de from the four unit eccentricities, in one batched pass that does not depend on the
-    # parameters' tangent (so a Jacobian over several parameters computes it once), then the
-    # parameters' own direction.
+    def pitch(x):
+        hy, o = system(x)
+        s_end, _, _, samples = st.pitch_map(hy, o, s, hopts, sensitivity=False, samples=True)
+        return s_end, samples
+
+    def along(tx):
+        dP, dY = jax.jvp(pitch, ((ecc_s, diff),), (tx,))[1]
+        ds = jsl.lu_solve(orbit_lu, dP)
+        dys = dY + jnp.einsum("kij,j->ki", Ys, ds)
+        return jax.jvp(outputs, (s, ys, (ecc_s, diff)), (ds, dys, tx))[1]
+
     zero_d = jax.tree_util.tree_map(jnp.zeros_like, t_theta)
-
-    def along_e(te):
-        return jax.jvp(F, (ecc_s, diff), (te, zero_d))[1]
-
-    d_g_e, d_out_e = jax.vmap(along_e)(jnp.eye(4).reshape(4, 2, 2))
-    d_g_t, d_out_t = jax.jvp(F, (ecc_s, diff), (jnp.zeros((2, 2)), t_theta))[1]
+    d_g_e, d_out_e = jax.vmap(lambda te: along((te, zero_d)))(jnp.eye(4).reshape(4, 2, 2))
+    d_g_t, d_out_t = along((jnp.zeros((2, 2)), t_theta))
     J = d_g_e.reshape(4, 4).T  # column j: dG / de_j
-    de = jnp.linalg.solve(jnp.eye(4) - J, d_g_t.reshape(4))
+    de = jsl.lu_solve(jsl.lu_factor(jnp.eye(4) - J), d_g_t.reshape(4))
     t_out = jax.tree_util.tree_map(
         lambda dt, de_out: dt + jnp.tensordot(de, de_out, axes=1), d_out_t, d_out_e
     )
-    t_hres, t_mech = eqx.combine(t_out, jax.tree_util.tree_map(lambda _: None, (hres, out[2])))
+    t_hres, t_mech = eqx.combine(t_out, jax.tree_util.tree_map(lambda _: None, (hres, mech)))
     t_stats = (None, jnp.zeros_like(out[3][1]), None)
     return out, (de.reshape(2, 2), t_hres, t_mech, t_stats)
 

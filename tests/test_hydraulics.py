@@ -208,7 +208,9 @@ def test_trapped_peak_stays_below_the_state_bound(model):
     assert bool(res.converged)
     peak = float(res.chamber_pressure_max)
     assert peak > 4.0 * 50.0 * u.BAR + 200.0 * u.BAR  # the case the old bound got wrong
-    bound = float(st.from_log(st._clip(jnp.asarray(1e3), op), model.hydraulics.oil.vapour_floor))
+    bound = float(
+        st.from_log(st.clip_state(jnp.asarray(1e3), op), model.hydraulics.oil.vapour_floor)
+    )
     assert peak < 0.5 * bound
 
 

@@ -99,7 +99,7 @@ def _dlog_dp(p_pa, w):
     return jnp.exp(jax.nn.log_sigmoid(x) - jnp.log(w) - jnp.log(jax.nn.softplus(x)))
 
 
-def _clip(s, op: OperatingPoint):
+def clip_state(s, op: OperatingPoint):
     """Keep states inside [1e-9 atm, 10 p_delivery + 2000 bar] (no overflow of exp).
 
     The bound also caps the pressure the right-hand side sees, so it must lie well above any
@@ -109,6 +109,19 @@ def _clip(s, op: OperatingPoint):
     from converging to it (the cap was 4 p_delivery + 200 bar until that showed)."""
     top = jnp.log((10.0 * jnp.maximum(op.p_delivery, op.p_suction) + 2000.0 * u.BAR) / u.P_ATM)
     return jnp.clip(s, -20.7, top)
+
+
+def log_rhs(hyd: Hydraulics, op: OperatingPoint, fluid=None):
+    """ds/dphi = f(node, s) in the log-air-pressure state (the pressure the chamber equations
+    see clipped as :func:`clip_state` says)."""
+    fluid = hyd.oil.at(op.temperature) if fluid is None else fluid
+    w = hyd.oil.vapour_floor
+
+    def f(nd, s):
+        p = from_log(clip_state(s, op), w)
+        return hyd.rhs_node(nd, p / u.BAR, op, fluid) * u.BAR * _dlog_dp(p, w)
+
+    return f
 
 
 def pitch_map(
@@ -123,17 +136,9 @@ def pitch_map(
     """Integrate one pitch from phi = 0 in the log-pressure state; returns
     (s_end, monodromy, stage residual, samples) (samples as in :func:`.integrate.integrate`)."""
     alpha = 2.0 * np.pi / hyd.teeth
-    fluid = hyd.oil.at(op.temperature)
     nodes = ig.step_nodes(hyd.node, 0.0, alpha, opts.steps)
-
-    w = hyd.oil.vapour_floor
-
-    def f(nd, s):
-        p = from_log(_clip(s, op), w)
-        return hyd.rhs_node(nd, p / u.BAR, op, fluid) * u.BAR * _dlog_dp(p, w)
-
     return ig.integrate(
-        f,
+        log_rhs(hyd, op),
         nodes,
         s0,
         alpha,
@@ -273,7 +278,7 @@ def _newton(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s_start, w
 
         out = jax.lax.cond(better, accept, reject, None)
         s_acc2, R2, res2, M2, ds2, lam2, s_try2, sr2 = out
-        s_try2 = _clip(s_try2, op)
+        s_try2 = clip_state(s_try2, op)
         return s_acc2, R2, res2, M2, ds2, lam2, s_try2, k + 1, sr2
 
     init = (

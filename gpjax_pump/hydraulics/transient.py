@@ -97,14 +97,8 @@ RESULT_MESSAGES = {
 def vector_field(hyd: Hydraulics, op: OperatingPoint):
     """ds/dphi(phi, s) in the log-air-pressure state of :mod:`.steady` (the same right-hand
     side as :func:`.steady.pitch_map`, evaluated at any angle)."""
-    w = hyd.oil.vapour_floor
-    fluid = hyd.oil.at(op.temperature)
-
-    def f(phi, s, args=None):
-        p = st.from_log(st._clip(s, op), w)
-        return hyd.rhs_node(hyd.node(phi), p / u.BAR, op, fluid) * u.BAR * st._dlog_dp(p, w)
-
-    return f
+    f = st.log_rhs(hyd, op)
+    return lambda phi, s, args=None: f(hyd.node(phi), s)
 
 
 def cold_start(hyd: Hydraulics, op: OperatingPoint, kind: str = "suction"):
