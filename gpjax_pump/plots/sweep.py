@@ -91,42 +91,50 @@ def _lines(ax, cols, x, y, group, temps, label):
             )
 
 
-def flow_figure(result, path, *, title: str = "") -> Path:
-    """Delivered flow and volumetric efficiency against speed, per delivery pressure."""
+def _pair_figure(result, path, x, ys, group, label, xlabel, ylabels, title) -> Path:
+    """Two panels side by side: ``ys`` against ``x``, one line per value of ``group``."""
     cols = _table(result)
     _, _, temps = _axes(result)
     fig = new_figure((9.0, 4.4))
-    a1, a2 = fig.subplots(1, 2)
-    lab = lambda p: f"{p:g} bar"  # noqa: E731
-    _lines(a1, cols, "speed_rpm", "flow_lpm", "p_delivery_bar", temps, lab)
-    _lines(a2, cols, "speed_rpm", "volumetric_efficiency", "p_delivery_bar", temps, lab)
-    a1.set_ylabel("delivered flow [L/min]")
-    a2.set_ylabel("volumetric efficiency [-]")
-    for ax in (a1, a2):
-        ax.set_xlabel("speed [rpm]")
+    axes = fig.subplots(1, 2)
+    for ax, y, ylabel in zip(axes, ys, ylabels, strict=True):
+        _lines(ax, cols, x, y, group, temps, label)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-    a2.legend(loc="best", fontsize=7)
-    fig.suptitle(title or "flow and volumetric efficiency against speed")
+    axes[1].legend(loc="best", fontsize=7)
+    fig.suptitle(title)
     return save_figure(fig, path)
+
+
+def flow_figure(result, path, *, title: str = "") -> Path:
+    """Delivered flow and volumetric efficiency against speed, per delivery pressure."""
+    return _pair_figure(
+        result,
+        path,
+        "speed_rpm",
+        ("flow_lpm", "volumetric_efficiency"),
+        "p_delivery_bar",
+        lambda p: f"{p:g} bar",
+        "speed [rpm]",
+        ("delivered flow [L/min]", "volumetric efficiency [-]"),
+        title or "flow and volumetric efficiency against speed",
+    )
 
 
 def torque_figure(result, path, *, title: str = "") -> Path:
     """Shaft torque and hydromechanical efficiency against delivery pressure, per speed."""
-    cols = _table(result)
-    _, _, temps = _axes(result)
-    fig = new_figure((9.0, 4.4))
-    a1, a2 = fig.subplots(1, 2)
-    lab = lambda n: f"{n:g} rpm"  # noqa: E731
-    _lines(a1, cols, "p_delivery_bar", "torque_Nm", "speed_rpm", temps, lab)
-    _lines(a2, cols, "p_delivery_bar", "hydromechanical_efficiency", "speed_rpm", temps, lab)
-    a1.set_ylabel("shaft torque [N m]")
-    a2.set_ylabel("hydromechanical efficiency [-]")
-    for ax in (a1, a2):
-        ax.set_xlabel("delivery pressure [bar]")
-        ax.grid(alpha=0.3)
-    a2.legend(loc="best", fontsize=7)
-    fig.suptitle(title or "torque and hydromechanical efficiency against delivery pressure")
-    return save_figure(fig, path)
+    return _pair_figure(
+        result,
+        path,
+        "p_delivery_bar",
+        ("torque_Nm", "hydromechanical_efficiency"),
+        "speed_rpm",
+        lambda n: f"{n:g} rpm",
+        "delivery pressure [bar]",
+        ("shaft torque [N m]", "hydromechanical efficiency [-]"),
+        title or "torque and hydromechanical efficiency against delivery pressure",
+    )
 
 
 def _parts(cols, prefix, suffix):
