@@ -14,6 +14,7 @@
   over it is the solve's compilation (cold) or its load from the cache (warm); the time to
   start computing is the process's wall time less the chunks' computation (start-up, imports,
   geometry build, compilation or cache load). ``--quick``: 2 points in chunks of 1.
+  ``--b4-only`` skips B2 (its keys are null).
 
 Progress goes to stderr; the last line of stdout is the JSON (also written to
 benchmarks/results/). The figures are wall times on whatever else the machine is running.
@@ -180,23 +181,35 @@ def b4(quick: bool):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="4-point map, 2-point compile check")
+    ap.add_argument("--b4-only", action="store_true", help="skip B2 (its keys are null)")
     args = ap.parse_args(argv)
     grid = QUICK_GRID if args.quick else FULL_GRID
 
-    r2 = b2(grid)
+    r2 = None if args.b4_only else b2(grid)
     r4 = b4(args.quick)
+    b2_keys = (
+        "batched_seconds",
+        "loop_seconds",
+        "points",
+        "batched_seconds_per_point",
+        "loop_seconds_per_point",
+        "speedup_batched_vs_loop",
+        "batched_mode",
+        "vmap_seconds",
+    )
+    r2v = dict.fromkeys(b2_keys) if r2 is None else r2
     out = {
         "benchmark": "sweep",
         "quick": args.quick,
         "pump": PUMP,
-        "b2_seconds": r2["batched_seconds"],
-        "b2_loop_seconds": r2["loop_seconds"],
-        "b2_points": r2["points"],
-        "b2_seconds_per_point": r2["batched_seconds_per_point"],
-        "b2_loop_seconds_per_point": r2["loop_seconds_per_point"],
-        "b2_speedup_vs_loop": r2["speedup_batched_vs_loop"],
-        "b2_batch_mode": r2["batched_mode"],
-        "b2_vmap_seconds": r2["vmap_seconds"],
+        "b2_seconds": r2v["batched_seconds"],
+        "b2_loop_seconds": r2v["loop_seconds"],
+        "b2_points": r2v["points"],
+        "b2_seconds_per_point": r2v["batched_seconds_per_point"],
+        "b2_loop_seconds_per_point": r2v["loop_seconds_per_point"],
+        "b2_speedup_vs_loop": r2v["speedup_batched_vs_loop"],
+        "b2_batch_mode": r2v["batched_mode"],
+        "b2_vmap_seconds": r2v["vmap_seconds"],
         "b4_cold_compile_seconds": r4["cold"]["solve_compile_seconds"],
         "b4_cold_start_seconds": r4["cold"]["start_seconds"],
         "b4_warm_start_seconds": r4["warm"]["start_seconds"],

@@ -37,6 +37,7 @@ import jax
 import numpy as np
 
 from . import simulate as sim
+from .exported import cached_call
 
 __all__ = [
     "DEFAULT_CHUNK_PER_DEVICE",
@@ -247,8 +248,9 @@ def _check_finite(row: dict) -> dict:
 class _Sharder:
     """Puts a chunk's operating point across the devices and the model on all of them."""
 
-    def __init__(self, devices: Sequence, batch: str = "vmap"):
+    def __init__(self, devices: Sequence, batch: str = "vmap", programs=None):
         self.batch_mode = batch
+        self.programs = programs
         self.devices = list(devices)
         self.n = len(self.devices)
         self.multi = self.n > 1
@@ -261,7 +263,12 @@ class _Sharder:
 
     def solve(self, model, op):
         if not self.multi:
-            return sim.solve(model, op, batch=self.batch_mode)
+            mode = self.batch_mode
+
+            def one_device(m, o):
+                return sim.solve(m, o, batch=mode)
+
+            return cached_call(one_device, f"sweep-{mode}", (model, op), self.programs)[0]
         return _sharded_solve(model, op, self.mesh, self.batch_mode)
 
     def model(self, model):
@@ -361,6 +368,7 @@ def sweep(
     source: str | None = None,
     batch: str = "auto",
     geometry=None,
+    programs: str | os.PathLike | None = None,
 ) -> SweepResult:
     """The steady state at every point of speed x delivery pressure x temperature.
 
@@ -382,6 +390,8 @@ def sweep(
         batch: how a device solves its points (:func:`gpjax_pump.simulate.batch_mode`):
             ``"vmap"`` vectorised, ``"map"`` one after the other in the compiled program,
             ``"auto"`` map on a CPU and vmap on an accelerator.
+        programs: a folder that keeps the compiled solve of a single-device sweep between
+            processes (:func:`gpjax_pump.exported.cached_call`; what the CLI uses), or None.
 
     Returns:
         A :class:`SweepResult` (rows in grid order).
@@ -396,7 +406,7 @@ def sweep(
     sim.check_operating_point(pts[:, 0], pts[:, 1], p_suction_bar, pts[:, 2])
     if chunk_size is not None and int(chunk_size) < 1:
         raise ValueError(f"sweep: chunk_size = {chunk_size!r}; allowed: an integer >= 1")
-    sharder = _Sharder(jax.devices() if devices is None else devices, mode)
+    sharder = _Sharder(jax.devices() if devices is None else devices, mode, programs)
     n = len(pts)
     size = min(n, DEFAULT_CHUNK_PER_DEVICE * sharder.n) if chunk_size is None else int(chunk_size)
     size = min(size, n)

@@ -29,6 +29,7 @@ __all__ = [
     "parse_axis",
     "staged_files",
     "geometry_of",
+    "programs_dir",
     "add_json_option",
     "add_set_option",
     "add_pump_argument",
@@ -143,6 +144,13 @@ def geometry_of(args: argparse.Namespace, pump):
     if loaded and not getattr(args, "json", False):
         info("geometry tables loaded from the cache")
     return geo
+
+
+def programs_dir(args: argparse.Namespace) -> Path | None:
+    """Where exported solves are kept between runs (:mod:`gpjax_pump.exported`): beside the
+    compilation cache, or None when that is off."""
+    folder = getattr(args, "cache_dir", None)
+    return None if folder is None else Path(folder) / "exported"
 
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from ..exported import cached_call
 from .common import (
     add_json_option,
     add_pump_argument,
@@ -20,6 +21,7 @@ from .common import (
     geometry_of,
     info,
     load_pump_from_args,
+    programs_dir,
     staged_files,
 )
 from .geometry import _output_dir
@@ -83,7 +85,9 @@ def run(args: argparse.Namespace) -> int:
         args.speed_rpm, args.pressure_bar, args.suction_bar, args.temperature_c
     )
     t1 = time.perf_counter()
-    res = sim.solve(model, op)
+    res, loaded = cached_call(sim.solve, "simulate", (model, op), programs_dir(args))
+    if loaded and not args.json:
+        info("compiled solve loaded from the cache")
     res.flow.block_until_ready()
     solve_seconds = time.perf_counter() - t1
     values = sim.to_engineering(res)

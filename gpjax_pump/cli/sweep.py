@@ -31,6 +31,7 @@ from .common import (
     info,
     load_pump_from_args,
     parse_axis,
+    programs_dir,
     staged_files,
     to_jsonable,
 )
@@ -145,6 +146,7 @@ def run(args: argparse.Namespace) -> int:
         source=str(args.pump),
         batch=args.batch,
         geometry=geometry,
+        programs=programs_dir(args),
     )
     # The model's build time includes the geometry's, loaded or built before the sweep.
     res = dataclasses.replace(res, build_seconds=res.build_seconds + t_geo)
