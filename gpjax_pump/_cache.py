@@ -9,11 +9,12 @@ process-wide JAX setting, so the library never turns it on by itself: the CLI ca
 from __future__ import annotations
 
 import os
+import pickle
 from pathlib import Path
 
 import jax
 
-__all__ = ["cache_dir", "enable_compilation_cache", "cache_disabled_by_env"]
+__all__ = ["cache_dir", "enable_compilation_cache", "cache_disabled_by_env", "store_pickle"]
 
 
 def cache_disabled_by_env() -> bool:
@@ -51,3 +52,21 @@ def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path | No
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
     return folder
+
+
+def store_pickle(path: str | os.PathLike, obj) -> None:
+    """Pickle ``obj`` to ``path`` whole or not at all (a temporary file beside it, renamed into
+    place), for the caches beside the compilation cache: a failure to write is ignored."""
+    path = Path(path)
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
+        with open(tmp, "wb") as fh:
+            pickle.dump(obj, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except Exception:
+        pass
+    finally:
+        if tmp is not None and tmp.exists():
+            tmp.unlink()

@@ -25,6 +25,8 @@ from pathlib import Path
 import equinox as eqx
 import jax
 
+from ._cache import store_pickle
+
 __all__ = ["cached_call", "export_key"]
 
 try:  # equinox's "missing" sentinel must unpickle as itself for its modules' tree definitions.
@@ -81,21 +83,14 @@ def _load(path: Path):
 
 
 def _store(path: Path, exp, out_tree) -> None:
-    tmp = None
     try:
         # Only a tree definition that comes back as itself is kept.
         if str(pickle.loads(pickle.dumps(out_tree))) != str(out_tree):
             return
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
-        with open(tmp, "wb") as fh:
-            pickle.dump((exp.serialize(), out_tree), fh, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-    except Exception:
-        pass
-    finally:
-        if tmp is not None and tmp.exists():
-            tmp.unlink()
+        blob = exp.serialize()
+    except Exception:  # e.g. serialisation unavailable: keep the program in memory only
+        return
+    store_pickle(path, (blob, out_tree))
 
 
 def cached_call(fn, name: str, args, folder: str | os.PathLike | None):

@@ -22,6 +22,7 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from .._cache import store_pickle
 from ..pump.model import Pump
 from .build import Geometry, build_geometry
 
@@ -75,16 +76,5 @@ def load_or_build(pump: Pump, folder: str | os.PathLike) -> tuple[Geometry, bool
         pass
     geo = build_geometry(pump)
     jax.block_until_ready(geo)
-    tmp = None
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tmp = folder / f".{path.name}.{os.getpid()}.tmp"
-        with open(tmp, "wb") as fh:
-            pickle.dump(geo, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-    except Exception:
-        pass
-    finally:
-        if tmp is not None and tmp.exists():
-            tmp.unlink()
+    store_pickle(path, geo)
     return geo, False
