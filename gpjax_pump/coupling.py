@@ -136,6 +136,13 @@ def _anderson(g_hist, f_hist, count, g, f, m):
     return g - d_g @ gamma, g_hist, f_hist
 
 
+def _results(pump, geo, hyd, op, mm, sol, samples, hopts, mopts):
+    """The hydraulic results of an orbit (its solution record and pitch samples, pressures)
+    and the force balance on them."""
+    hres = steady_result(hyd, op, hopts, sol, geo.sealed_displacement, samples)
+    return hres, balance(pump, geo, hyd, op, hres.pitch_pressures, mm, hres.flow, mopts)
+
+
 def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     """The orbit and the eccentricities iterated together, from ``ecc0``.
 
@@ -181,8 +188,7 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
             stage_residual=sres,
             result=code,
         )
-        hres = steady_result(hyd, op, hopts, sol, geo.sealed_displacement, st.from_log(ys, w))
-        mech = balance(pump, geo, hyd, op, hres.pitch_pressures, mm, hres.flow, mopts)
+        hres, mech = _results(pump, geo, hyd, op, mm, sol, st.from_log(ys, w), hopts, mopts)
         # The bearings answer the orbit after this Newton step, to first order (the samples'
         # own sensitivities carry the step along the pitch): the orbit's error is quadratic
         # there, so G is nearly exact while the orbit is still converging.
@@ -311,9 +317,10 @@ def _coupled_jvp(primals, tangents):
     def system(x):
         e, d = x
         pu, ge, o = eqx.combine(d, rest)
-        return hydraulics(pu, ge, micromotion(pu, e)), o
+        mm = micromotion(pu, e)
+        return pu, ge, o, mm, hydraulics(pu, ge, mm)
 
-    hyd, _ = system((ecc_s, diff))
+    hyd = system((ecc_s, diff))[-1]
     w = hyd.oil.vapour_floor
     s = jax.lax.stop_gradient(st.to_log(sol.p0, w))
     _, M, _, (ys, Ys) = jax.lax.stop_gradient(
@@ -324,18 +331,15 @@ def _coupled_jvp(primals, tangents):
     orbit_lu = jsl.lu_factor(jnp.asarray(st.shift_matrix(geo.teeth)) - M)
 
     def outputs(s_, ys_, x):
-        e, d = x
-        (hy, o), (pu, ge, _) = system(x), eqx.combine(d, rest)
+        pu, ge, o, mm, hy = system(x)
         wv = hy.oil.vapour_floor
         so = eqx.tree_at(lambda v: v.p0, sol, st.from_log(s_, wv))
-        h = steady_result(hy, o, hopts, so, ge.sealed_displacement, st.from_log(ys_, wv))
-        mm = micromotion(pu, e)
-        m = balance(pu, ge, hy, o, h.pitch_pressures, mm, h.flow, mopts)
+        h, m = _results(pu, ge, hy, o, mm, so, st.from_log(ys_, wv), hopts, mopts)
         # Integer leaves (codes, counts) carry no tangent: keep only the floats.
         return m.bearing_offset, eqx.filter((h, m), _is_float)
 
     def pitch(x):
-        hy, o = system(x)
+        _, _, o, _, hy = system(x)
         s_end, _, _, samples = st.pitch_map(hy, o, s, hopts, sensitivity=False, samples=True)
         return s_end, samples
 

@@ -111,10 +111,10 @@ def clip_state(s, op: OperatingPoint):
     return jnp.clip(s, -20.7, top)
 
 
-def log_rhs(hyd: Hydraulics, op: OperatingPoint, fluid=None):
+def log_rhs(hyd: Hydraulics, op: OperatingPoint):
     """ds/dphi = f(node, s) in the log-air-pressure state (the pressure the chamber equations
     see clipped as :func:`clip_state` says)."""
-    fluid = hyd.oil.at(op.temperature) if fluid is None else fluid
+    fluid = hyd.oil.at(op.temperature)
     w = hyd.oil.vapour_floor
 
     def f(nd, s):
