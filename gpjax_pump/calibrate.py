@@ -573,6 +573,8 @@ class CalibrationResult:
         keys: the fitted keys; ``values``, ``std`` (1 sigma, Gauss-Newton covariance scaled by
             the residual variance ``s2``), ``std_unscaled`` (from the stated uncertainties
             alone), ``initial``, ``bounds``, ``units``.
+        jacobian: d residual / d value (file units) at the fit, residuals weighted by their
+            std, rows in the order of ``targets`` then points (unused points' rows are zero).
         correlation: the parameters' correlation matrix.
         condition_number: of the column-normalised weighted Jacobian (its square is that of
             J^T J); ``singular_values`` of it.
@@ -589,6 +591,7 @@ class CalibrationResult:
     values: np.ndarray
     std: np.ndarray
     std_unscaled: np.ndarray
+    jacobian: np.ndarray
     initial: np.ndarray
     bounds: tuple
     correlation: np.ndarray
@@ -753,7 +756,7 @@ def _uncertainty(prob: CalibrationProblem, ev: Evaluation, n_used: int):
                     f"strongly correlated: {prob.keys[i]} and {prob.keys[j]} "
                     f"(correlation {corr[i, j]:+.3f})"
                 )
-    return std, std_un, corr, cond, sv, s2, dof, warnings
+    return std, std_un, corr, cond, sv, s2, dof, warnings, jx
 
 
 def calibrate(
@@ -783,7 +786,9 @@ def calibrate(
             value, clipped to the key's schema range.
         multistart: further starts drawn uniformly inside the bounds (in the transform's
             space, seeded), the best final cost wins.
-        max_steps: most LM iterations per start (each is one residual-and-Jacobian evaluation).
+        max_steps: most LM iterations per start (each is one residual-and-Jacobian evaluation);
+            0 fits nothing and reports the uncertainty at the initial values (what the data
+            could pin down there).
         progress: a function of one message, True for stderr, None/False for silence.
         geometry: the pump's geometry tables if already built.
         targets: ``("flow",)``, ``("torque",)`` or both; default whatever the data holds (a
@@ -803,6 +808,10 @@ def calibrate(
         def progress(s):
             print(s, file=sys.stderr, flush=True)
 
+    if max_steps < 0 or multistart < 0:
+        raise CalibrationError(
+            f"max_steps = {max_steps}, multistart = {multistart}: allowed: integers >= 0"
+        )
     t0 = time.perf_counter()
     prob = CalibrationProblem(
         pump, data, fit, bounds, geometry=geometry, targets=targets, progress=progress or None
@@ -869,7 +878,7 @@ def calibrate(
                     "or a flat direction)"
                 )
     ev = best.best
-    std, std_un, corr, cond, sv, s2, dof, idw = _uncertainty(prob, ev, n_used)
+    std, std_un, corr, cond, sv, s2, dof, idw, jx = _uncertainty(prob, ev, n_used)
     warnings += idw
     if not best.converged:
         warnings.append(f"the fit did not converge: {best.reason}")
@@ -924,6 +933,7 @@ def calibrate(
         values=values,
         std=std,
         std_unscaled=std_un,
+        jacobian=jx,
         initial=x0,
         bounds=prob.bounds,
         correlation=corr,

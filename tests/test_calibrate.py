@@ -171,6 +171,9 @@ def test_recovers_lateral_gap_from_noise_free_data(pump, geometry, truth_file):
     assert res.rms_flow_lpm_after < 0.1 * res.rms_flow_lpm_before
     assert res.rms_flow_lpm_after < 1e-3
     assert res.rms_torque_Nm_before is None
+    # One parameter: its unscaled 1 sigma is 1 / |d r / d value| (r weighted by the std).
+    assert res.jacobian.shape == (2, 1)
+    assert res.std_unscaled[0] == pytest.approx(1.0 / np.linalg.norm(res.jacobian[:, 0]))
     d = res.to_dict()
     assert d["parameters"][KEY]["unit"] == "mm" and d["parameters"][KEY]["initial"] == 0.01
     assert d["synthetic_data"] and any("synthetic" in w for w in res.warnings)
