@@ -178,6 +178,19 @@ def b4(quick: bool):
     return {"argv": argv, "cold": cold, "warm": warm, "cache_entries": entries}
 
 
+# The JSON's B2 keys and the entries of b2()'s record they report.
+B2_KEYS = {
+    "b2_seconds": "batched_seconds",
+    "b2_loop_seconds": "loop_seconds",
+    "b2_points": "points",
+    "b2_seconds_per_point": "batched_seconds_per_point",
+    "b2_loop_seconds_per_point": "loop_seconds_per_point",
+    "b2_speedup_vs_loop": "speedup_batched_vs_loop",
+    "b2_batch_mode": "batched_mode",
+    "b2_vmap_seconds": "vmap_seconds",
+}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="4-point map, 2-point compile check")
@@ -187,29 +200,11 @@ def main(argv=None):
 
     r2 = None if args.b4_only else b2(grid)
     r4 = b4(args.quick)
-    b2_keys = (
-        "batched_seconds",
-        "loop_seconds",
-        "points",
-        "batched_seconds_per_point",
-        "loop_seconds_per_point",
-        "speedup_batched_vs_loop",
-        "batched_mode",
-        "vmap_seconds",
-    )
-    r2v = dict.fromkeys(b2_keys) if r2 is None else r2
     out = {
         "benchmark": "sweep",
         "quick": args.quick,
         "pump": PUMP,
-        "b2_seconds": r2v["batched_seconds"],
-        "b2_loop_seconds": r2v["loop_seconds"],
-        "b2_points": r2v["points"],
-        "b2_seconds_per_point": r2v["batched_seconds_per_point"],
-        "b2_loop_seconds_per_point": r2v["loop_seconds_per_point"],
-        "b2_speedup_vs_loop": r2v["speedup_batched_vs_loop"],
-        "b2_batch_mode": r2v["batched_mode"],
-        "b2_vmap_seconds": r2v["vmap_seconds"],
+        **{k: None if r2 is None else r2[v] for k, v in B2_KEYS.items()},
         "b4_cold_compile_seconds": r4["cold"]["solve_compile_seconds"],
         "b4_cold_start_seconds": r4["cold"]["start_seconds"],
         "b4_warm_start_seconds": r4["warm"]["start_seconds"],

@@ -63,14 +63,10 @@ def identifiability(res) -> dict:
         blocks[" + ".join(res.targets)] = np.vstack(list(blocks.values()))
     out = {}
     for name, jb in blocks.items():
-        cov = np.linalg.pinv(jb.T @ jb)
-        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-        corr = cov / np.outer(np.maximum(sd, 1e-300), np.maximum(sd, 1e-300))
-        off = corr - np.eye(len(sd))
+        rel, corr = cal.relative_covariance(jb * res.values[None, :])
+        off = corr - np.eye(len(rel))
         out[name] = {
-            "relative_std": {
-                k: float(s / abs(v)) for k, s, v in zip(KEYS, sd, res.values, strict=True)
-            },
+            "relative_std": dict(zip(KEYS, rel.tolist(), strict=True)),
             "worst_correlation": float(off.flat[np.argmax(np.abs(off))]),
         }
     return out

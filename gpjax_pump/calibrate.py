@@ -69,6 +69,7 @@ __all__ = [
     "fittable_keys",
     "model_outputs",
     "parse_bounds",
+    "relative_covariance",
 ]
 
 # Keys that the geometry builder reads (build_geometry, mesh_setup, bores, tables); the
@@ -697,6 +698,16 @@ def _rms(x, mask) -> float | None:
     return float(np.sqrt(np.mean(x * x))) if x.size else None
 
 
+def relative_covariance(jrel):
+    """Gauss-Newton 1 sigma of relative changes and the correlation matrix, from the weighted
+    residuals' Jacobian with respect to relative changes of the parameters (its columns
+    d r / d value times the value)."""
+    cov = np.linalg.pinv(jrel.T @ jrel, rcond=1e-14)
+    var = np.diag(cov)
+    d = np.sqrt(np.maximum(var, 1e-300))
+    return np.sqrt(np.maximum(var, 0.0)), cov / np.outer(d, d)
+
+
 def _uncertainty(prob: CalibrationProblem, ev: Evaluation, n_used: int):
     """std (scaled and not), correlation, condition number, singular values, s2, warnings."""
     p = len(prob.keys)
@@ -719,13 +730,9 @@ def _uncertainty(prob: CalibrationProblem, ev: Evaluation, n_used: int):
         warnings.append(
             f"{n_used} residuals for {p} parameters: no degrees of freedom left; std not scaled"
         )
-    jtj = jrel.T @ jrel
-    cov_rel = np.linalg.pinv(jtj, rcond=1e-14)
-    var = np.diag(cov_rel)
-    std_un = np.sqrt(np.maximum(var, 0.0)) * np.abs(x)
+    rel_un, corr = relative_covariance(jrel)
+    std_un = rel_un * np.abs(x)
     std = std_un * math.sqrt(s2)
-    d = np.sqrt(np.maximum(var, 1e-300))
-    corr = cov_rel / np.outer(d, d)
     if cond > CONDITION_LIMIT:
         _, _, vt = np.linalg.svd(jrel / safe[None, :])
         v = vt[-1]

@@ -58,9 +58,12 @@ def _split(args):
 
 def export_key(name: str, args) -> str:
     """A hex digest of everything the program of ``name`` applied to ``args`` depends on."""
+    return _key(name, *_split(args))
+
+
+def _key(name, leaves, treedef, static) -> str:
     from . import __version__
 
-    leaves, treedef, static = _split(args)
     h = hashlib.sha256()
     h.update(name.encode())
     h.update(str(treedef).encode())
@@ -108,7 +111,7 @@ def cached_call(fn, name: str, args, folder: str | os.PathLike | None):
         out_leaves, traced["tree"] = jax.tree_util.tree_flatten(out)
         return out_leaves
 
-    key = export_key(name, args)
+    key = _key(name, leaves, treedef, static)
     path = Path(folder) / f"{name}-{key[:32]}.jaxexport"
     loaded = False
     entry = _MEMO.get(key)
