@@ -141,6 +141,13 @@ def machine():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="one point, fewer settings and repeats")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a pump-file key, e.g. --set numerics.steps_per_pitch=120 (repeatable)",
+    )
     args = ap.parse_args(argv)
 
     points = [(2000.0, 150.0, 0.0, 40.0)]
@@ -151,7 +158,7 @@ def main(argv=None):
     max_pitches = 60  # 5 revolutions: a cold start settles in ~6 pitches (module notes)
 
     t = time.perf_counter()
-    pump = gpjax_pump.load_pump("ref-8.2cc")
+    pump = gpjax_pump.load_pump("ref-8.2cc", overrides=args.set)
     model = build_model(pump)
     jax.block_until_ready(model)
     build_s = time.perf_counter() - t
@@ -348,6 +355,8 @@ def main(argv=None):
         "benchmark": "steady_state",
         "quick": args.quick,
         "pump": "ref-8.2cc",
+        "overrides": args.set,
+        "steps_per_pitch": steps,
         "tol_bar": TOL_BAR,
         "b1_seconds": statistics.median(r["coupled"]["seconds"] for r in rows),
         "b1_hydraulic_seconds": statistics.median(r["ours"]["seconds"] for r in rows),
@@ -367,9 +376,8 @@ def main(argv=None):
     folder = Path(__file__).resolve().parent / "results"
     try:
         folder.mkdir(exist_ok=True)
-        (folder / ("steady_state_quick.json" if args.quick else "steady_state.json")).write_text(
-            json.dumps(out, indent=2, default=_plain)
-        )
+        name = "steady_state" + ("_quick" if args.quick else "") + ("_set" if args.set else "")
+        (folder / f"{name}.json").write_text(json.dumps(out, indent=2, default=_plain))
     except OSError:
         pass
     print(json.dumps(out, default=_plain))

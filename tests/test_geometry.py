@@ -336,14 +336,17 @@ def probe(reference_pumps):
     def run(theta, tangent, phis):
         def f(th):
             p = pump_of(th)
-            setup = ch.mesh_setup(p)
+            # throw=False keeps eqx.error_if's host callback out of the program, so the
+            # persistent cache can store it; the flag is checked below instead.
+            setup = ch.mesh_setup(p, throw=False)
             cd = p.gears.centre_distance
             sm = jax.vmap(lambda phi: ch.sample(setup, phi, cd))(phis)
-            return {
+            out = {
                 k: getattr(sm, k)
                 for k in ("volume_1", "volume_2", "groove_d_1", "groove_d_2", "arc_d_1")
                 + ("arc_d_2", "arc_s_1", "arc_s_2", "throat_c", "throat_b")
             }
+            return out | {"valid": setup.profile.valid}
 
         return jax.jvp(f, (theta,), (tangent,))
 
@@ -377,6 +380,7 @@ def test_mirror_symmetry_without_backlash(probe, reference_pumps):
     two, _ = run(jnp.asarray(theta), zero, jnp.asarray(phi))
     one = {k: np.asarray(v) for k, v in one.items()}
     two = {k: np.asarray(v) for k, v in two.items()}
+    assert one["valid"] and two["valid"]
     np.testing.assert_allclose(two["volume_2"], one["volume_1"], rtol=1e-10)
     for port in "ds":
         np.testing.assert_allclose(
@@ -413,6 +417,7 @@ def test_gradients_match_finite_differences_and_the_closed_form(probe, reference
         return np.array([float(disp), float(out["groove_d_1"][4])])
 
     base, _ = run(jnp.asarray(theta0), jnp.zeros(len(KEYS)), phis)
+    assert bool(base["valid"])
     f0 = quantities(base)
     assert f0[0] == pytest.approx(float(geo.displacement), rel=1e-6)
     assert f0[1] > 0.0

@@ -13,6 +13,7 @@ import csv
 import json
 import math
 import os
+import pickle
 import subprocess
 import sys
 import textwrap
@@ -192,7 +193,7 @@ def test_chunks_pad_to_one_shape_and_drop_the_padding(pump, model, swept):
 
 _TWO_DEVICES = textwrap.dedent(
     """
-    import json
+    import json, pickle, sys
     import jax
     import gpjax_pump
     from gpjax_pump._cache import cache_dir, enable_compilation_cache
@@ -201,21 +202,26 @@ _TWO_DEVICES = textwrap.dedent(
     enable_compilation_cache(cache_dir().parent / "jax-tests")
     assert len(jax.devices()) == 2, jax.devices()
     pump = gpjax_pump.load_pump("ref-8.2cc")
-    model = gpjax_pump.simulate.build_model(pump)
-    args = (pump, [1000.0, 2000.0, 3000.0], 100.0, 40.0)
-    two = sweep(*args, model=model, progress=False)
-    one = sweep(*args, model=model, progress=False, devices=jax.devices()[:1], chunk_size=2)
-    print(json.dumps({"two": two.rows, "one": one.rows, "devices": two.devices,
-                      "chunk": two.chunk_size}))
+    with open(sys.argv[1], "rb") as fh:  # the parent's tables: no second geometry build
+        geometry = pickle.load(fh)
+    model = gpjax_pump.simulate.build_model(pump, geometry=geometry)
+    two = sweep(pump, json.loads(sys.argv[2]), 100.0, 40.0, model=model, progress=False)
+    print(json.dumps({"two": two.rows, "devices": two.devices, "chunk": two.chunk_size}))
     """
 )
 
 
-def test_two_devices_give_the_same_table(tmp_path):
+def test_two_devices_give_the_same_table(tmp_path, model, swept):
+    """The sharded sweep in a process with two forced CPU devices against this process's
+    unsharded one. Three points (the first repeated): one chunk padded to four, split two and
+    two, so the padding is sharded too."""
+    tables = tmp_path / "geometry.pkl"
+    tables.write_bytes(pickle.dumps(model.geometry))
+    speeds = SPEEDS + SPEEDS[:1]
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
     env["JAX_PLATFORMS"] = "cpu"
     proc = subprocess.run(
-        [sys.executable, "-c", _TWO_DEVICES],
+        [sys.executable, "-c", _TWO_DEVICES, str(tables), json.dumps(speeds)],
         env=env,
         cwd=tmp_path,
         capture_output=True,
@@ -224,10 +230,9 @@ def test_two_devices_give_the_same_table(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    # Three points on two devices: one chunk padded to four, split two and two.
     assert out["devices"] == 2 and out["chunk"] == 4
-    assert len(out["two"]) == len(out["one"]) == 3
-    for a, b in zip(out["two"], out["one"], strict=True):
+    assert len(out["two"]) == 3
+    for a, b in zip(out["two"], swept.rows + swept.rows[:1], strict=True):
         assert a["converged"] is True
         _assert_rows_close(a, b)
 

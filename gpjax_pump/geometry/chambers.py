@@ -76,8 +76,11 @@ class MeshSetup(eqx.Module):
     solid: Array
 
 
-def mesh_setup(pump: Pump) -> MeshSetup:
-    profile = tooth_profile(pump.gears, pump.tool, pump.numerics.profile_points)
+def mesh_setup(pump: Pump, *, throw: bool = True) -> MeshSetup:
+    """The profile and half outlines the mesh tables are cut from. ``throw`` as in
+    :func:`gpjax_pump.geometry.rack.tooth_profile` (with False, ``setup.profile.valid`` carries
+    the check)."""
+    profile = tooth_profile(pump.gears, pump.tool, pump.numerics.profile_points, throw=throw)
     ccw, cw = gp.half_outlines(profile)
     r_a = profile.r_a
     h = 2.5 * r_a

@@ -365,7 +365,14 @@ def generation(gears, tool) -> Generation:
     )
 
 
-@eqx.filter_jit
+_NOT_STAR_SHAPED = (
+    "tooth_profile: the generated tooth is not star-shaped about the gear centre (the "
+    "polar angle must decrease along the outline): the tool undercuts the tooth, the "
+    "tooth is pointed, or the tool tip radius is too large. Call "
+    "tooth_profile(..., throw=False) and check_profile(profile) for the reason."
+)
+
+
 def tooth_profile(gears, tool, n: int, *, throw: bool = True) -> ToothProfile:
     """The generated profile of one pitch of ``gears`` cut by ``tool``, n points per segment.
 
@@ -373,16 +380,33 @@ def tooth_profile(gears, tool, n: int, *, throw: bool = True) -> ToothProfile:
         gears: :class:`gpjax_pump.pump.model.Gears` (teeth, module, pressure_angle, profile_shift).
         tool: :class:`gpjax_pump.pump.model.Tool` (addendum, dedendum, tip radius coefficients).
         n: points per segment (static, >= 2); the polyline has 7 n points.
-        throw: raise (also under ``jit``) if the profile is not valid (not star-shaped about the
-            gear centre: deep undercut, pointed tooth, tool tip radius too large); with
-            ``throw=False`` the flags ``valid``/``star_shaped`` carry the failure as a value and
+        throw: raise if the profile is not valid (not star-shaped about the gear centre: deep
+            undercut, pointed tooth, tool tip radius too large): a ``ValueError`` on an eager
+            call, a runtime error (``eqx.error_if``) under ``jit``. With ``throw=False`` the
+            flags ``valid``/``star_shaped`` carry the failure as a value and
             :func:`check_profile` explains it.
 
-    Compiled with ``eqx.filter_jit`` (z, n and ``throw`` are static; inlined under an outer
-    ``jit``), so eager calls with new parameter values reuse the compilation.
+    The profile itself is compiled once with ``eqx.filter_jit`` (z and n static; inlined under
+    an outer ``jit``), so eager calls with new parameter values reuse the compilation. An eager
+    call checks the flag in Python rather than in the program: a program with
+    ``eqx.error_if`` holds a host callback, which JAX's persistent compilation cache refuses
+    to store, so every process would compile it again.
     """
     if n < 2:
         raise ValueError(f"tooth_profile needs n >= 2 points per segment, got {n}")
+    profile = _tooth_profile(gears, tool, n)
+    if not throw:
+        return profile
+    if isinstance(profile.valid, jax.core.Tracer):
+        points = eqx.error_if(profile.points, ~profile.valid, _NOT_STAR_SHAPED)
+        return eqx.tree_at(lambda p: p.points, profile, points)
+    if not bool(profile.valid):
+        raise ValueError(_NOT_STAR_SHAPED)
+    return profile
+
+
+@eqx.filter_jit
+def _tooth_profile(gears, tool, n: int) -> ToothProfile:
     z = gears.teeth
     m, x = gears.module, gears.profile_shift
     gen = generation(gears, tool)
@@ -435,15 +459,6 @@ def tooth_profile(gears, tool, n: int, *, throw: bool = True) -> ToothProfile:
     theta = jnp.arctan2(points[:, 1], points[:, 0])
     star = jnp.all(jnp.diff(theta) < 0.0)
     valid = star & (b > 0.0)
-    if throw:
-        points = eqx.error_if(
-            points,
-            ~valid,
-            "tooth_profile: the generated tooth is not star-shaped about the gear centre (the "
-            "polar angle must decrease along the outline): the tool undercuts the tooth, the "
-            "tooth is pointed, or the tool tip radius is too large. Call "
-            "tooth_profile(..., throw=False) and check_profile(profile) for the reason.",
-        )
     return ToothProfile(
         points=points,
         n=n,
