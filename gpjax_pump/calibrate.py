@@ -41,6 +41,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -53,6 +54,7 @@ import numpy as np
 from . import simulate as sim
 from . import units as u
 from .bench.io import PerformanceData
+from .exported import cached_call
 from .geometry import build as geometry_build
 from .hydraulics.model import OperatingPoint
 from .pump import schema
@@ -265,14 +267,23 @@ def model_outputs(pump: Pump, geometry, op: OperatingPoint, rebuild_geometry: bo
     return res.flow, torque, converged
 
 
-@eqx.filter_jit
-def _forward(pump, geometry, op):
+def _forward_fn(pump, geometry, op):
     return model_outputs(pump, geometry, op)
 
 
-def forward(pump: Pump, geometry, op: OperatingPoint):
-    """:func:`model_outputs` jitted (geometry given): what ``bench synth`` evaluates."""
-    return _forward(anonymous(pump), geometry, op)
+_forward = eqx.filter_jit(_forward_fn)
+
+
+def forward(pump: Pump, geometry, op: OperatingPoint, programs=None):
+    """:func:`model_outputs` jitted (geometry given): what ``bench synth`` evaluates.
+
+    ``programs``: a folder for the exported program (:func:`gpjax_pump.exported.cached_call`),
+    so that a later process loads it instead of tracing the solve again; None: a plain jit.
+    """
+    args = (anonymous(pump), geometry, op)
+    if programs is None:
+        return _forward(*args)
+    return cached_call(_forward_fn, "calibrate-forward", args, programs)[0]
 
 
 class _Problem(eqx.Module):
@@ -323,10 +334,12 @@ def _residuals(u_, prob: _Problem, active):
     return r, (r, flow, t, converged)
 
 
-@eqx.filter_jit
-def _value_and_jac(u_, prob: _Problem, active):
+def _value_and_jac_fn(u_, prob: _Problem, active):
     jac, aux = jax.jacfwd(_residuals, has_aux=True)(u_, prob, active)
     return jac, aux
+
+
+_value_and_jac = eqx.filter_jit(_value_and_jac_fn)
 
 
 @dataclasses.dataclass
@@ -350,7 +363,9 @@ class CalibrationProblem:
 
     ``evaluate(u)`` runs the compiled residual-and-Jacobian function (one compile per
     shape: number of points, keys, targets); ``values(u)`` maps the unconstrained ``u`` to the
-    parameters in file units, ``u_of(values)`` back.
+    parameters in file units, ``u_of(values)`` back. With ``programs`` (a folder) that function
+    is exported there (:func:`gpjax_pump.exported.cached_call`): tracing it takes about 40 s on
+    a 2-core CPU, and a later process with the same shapes and code loads it instead.
     """
 
     def __init__(
@@ -363,8 +378,10 @@ class CalibrationProblem:
         geometry=None,
         targets: Sequence[str] | None = None,
         progress: Callable[[str], None] | None = None,
+        programs: str | os.PathLike | None = None,
     ):
         self.keys = check_fit_keys(fit)
+        self.programs = programs
         self.pump = pump
         self.data = data
         self.specs = tuple(schema.field(k) for k in self.keys)
@@ -457,9 +474,12 @@ class CalibrationProblem:
 
     def evaluate(self, u_, active=None) -> Evaluation:
         active = self.active if active is None else np.asarray(active, dtype=bool)
-        jac, (r, flow, torque, conv) = _value_and_jac(
-            jnp.asarray(u_, dtype=jnp.float64), self._prob, jnp.asarray(active)
-        )
+        args = (jnp.asarray(u_, dtype=jnp.float64), self._prob, jnp.asarray(active))
+        if self.programs is None:
+            jac, (r, flow, torque, conv) = _value_and_jac(*args)
+        else:
+            out = cached_call(_value_and_jac_fn, "calibrate-jacobian", args, self.programs)[0]
+            jac, (r, flow, torque, conv) = out
         return Evaluation(
             u=np.asarray(u_, dtype=float),
             r=np.asarray(r),
@@ -782,6 +802,7 @@ def calibrate(
     ftol: float = 1e-8,
     xtol: float = 1e-5,
     gtol: float = 1e-6,
+    programs: str | os.PathLike | None = None,
 ) -> CalibrationResult:
     """Fit the pump-file keys ``fit`` to the bench ``data`` by weighted least squares.
 
@@ -801,6 +822,8 @@ def calibrate(
         targets: ``("flow",)``, ``("torque",)`` or both; default whatever the data holds (a
             torque column with a model that gives no torque raises :class:`CalibrationError`).
         initial: start values (file units) other than the pump's.
+        programs: a folder to keep the exported residual-and-Jacobian program in between
+            processes (what the CLI passes), or None.
 
     Returns:
         a :class:`CalibrationResult`.
@@ -821,7 +844,14 @@ def calibrate(
         )
     t0 = time.perf_counter()
     prob = CalibrationProblem(
-        pump, data, fit, bounds, geometry=geometry, targets=targets, progress=progress or None
+        pump,
+        data,
+        fit,
+        bounds,
+        geometry=geometry,
+        targets=targets,
+        progress=progress or None,
+        programs=programs,
     )
     say = prob.progress
     x0 = prob.initial.copy()

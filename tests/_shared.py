@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import gpjax_pump.geometry.build as geometry_build
+from gpjax_pump._cache import cache_dir, cache_disabled_by_env
 from gpjax_pump.geometry.tables import periodic_spline_m, spline_eval
 from gpjax_pump.hydraulics import model as hm
 from gpjax_pump.pump.model import to_values
@@ -15,6 +16,12 @@ from gpjax_pump.pump.model import to_values
 # The real builder, kept before any test monkeypatches the module attribute.
 _BUILD = geometry_build.build_geometry
 _BUILT: dict = {}
+
+# Exported programs (gpjax_pump.exported.cached_call) beside the suite's compilation cache:
+# tracing the calibration's solve and its tangent takes most of those tests' time, and a second
+# run on the machine loads the programs instead (their key covers the package source). None,
+# like the compilation cache, under GPJAX_PUMP_NO_CACHE=1.
+PROGRAMS = None if cache_disabled_by_env() else cache_dir().parent / "jax-tests-exported"
 
 
 def _key(pump):

@@ -12,9 +12,11 @@ import json
 
 import numpy as np
 import pytest
-from _shared import built_geometry
+from _shared import PROGRAMS, built_geometry
 
 import gpjax_pump.cli as cli
+import gpjax_pump.cli.bench as cli_bench
+import gpjax_pump.cli.calibrate as cli_calibrate
 from gpjax_pump import calibrate as cal
 from gpjax_pump import units as u
 from gpjax_pump.bench import load_performance_csv
@@ -69,7 +71,7 @@ def truth_file(pump, geometry, tmp_path_factory):
     truth = set_si(pump, KEY, float(pump.lateral_gap.height) * TRUTH_FACTOR)
     res = synthesize(
         truth, SPEEDS, [PRESSURE], [TEMPERATURE], noise="none", seed=0, geometry=geometry,
-        overrides=[f"{KEY}={get_value(truth, KEY)!r}"],
+        overrides=[f"{KEY}={get_value(truth, KEY)!r}"], programs=PROGRAMS,
     )  # fmt: skip
     path = tmp_path_factory.mktemp("truth") / "truth.csv"
     write_synthetic(path, res)
@@ -81,6 +83,9 @@ def no_cli_cache(monkeypatch):
     # The persistent cache is process-wide: main() must not move it off the tests' folder.
     monkeypatch.setattr(cli, "enable_compilation_cache", lambda: None)
     monkeypatch.setattr(geometry_build, "build_geometry", geometry_for)
+    # ... and its exported programs are the ones the library tests above loaded or traced.
+    for command in (cli_bench, cli_calibrate):
+        monkeypatch.setattr(command, "programs_dir", lambda args: PROGRAMS)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -139,7 +144,9 @@ def test_loss_gradient_matches_central_differences(pump, geometry, truth_file):
     """J^T r by forward-mode AD through the batched steady solve, against central differences
     of the cost from the plain forward solve (another code path), in the lateral gap height."""
     data = load_performance_csv(truth_file)
-    prob = cal.CalibrationProblem(pump, data, [KEY], geometry=geometry, targets=("flow",))
+    prob = cal.CalibrationProblem(
+        pump, data, [KEY], geometry=geometry, targets=("flow",), programs=PROGRAMS
+    )
     u0 = prob.u_of(prob.initial)
     ev = prob.evaluate(u0)
     assert ev.converged.all() and ev.jac.shape == (2, 1)
@@ -149,7 +156,7 @@ def test_loss_gradient_matches_central_differences(pump, geometry, truth_file):
     h0 = float(pump.lateral_gap.height)
 
     def cost(h_si):
-        flow, _, conv = cal.forward(set_si(pump, KEY, h_si), geometry, op)
+        flow, _, conv = cal.forward(set_si(pump, KEY, h_si), geometry, op, programs=PROGRAMS)
         assert np.asarray(conv).all()
         r = (np.asarray(flow) - data.flow) / data.flow_std
         return 0.5 * float(r @ r)
@@ -164,7 +171,9 @@ def test_loss_gradient_matches_central_differences(pump, geometry, truth_file):
 def test_recovers_lateral_gap_from_noise_free_data(pump, geometry, truth_file):
     data = load_performance_csv(truth_file)
     assert data.is_synthetic()
-    res = cal.calibrate(pump, data, [KEY], geometry=geometry, targets=("flow",), max_steps=15)
+    res = cal.calibrate(
+        pump, data, [KEY], geometry=geometry, targets=("flow",), max_steps=15, programs=PROGRAMS
+    )
     truth = get_value(pump, KEY) * TRUTH_FACTOR
     assert res.converged, res.reason
     assert res.values[0] == pytest.approx(truth, rel=1e-2)

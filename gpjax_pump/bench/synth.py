@@ -90,8 +90,12 @@ def synthesize(
     source: str | None = None,
     overrides: Sequence[str] | Mapping | None = None,
     progress=None,
+    programs=None,
 ) -> SynthResult:
-    """The model's bench file on the grid speeds x pressures x temperatures (see the module)."""
+    """The model's bench file on the grid speeds x pressures x temperatures (see the module).
+
+    ``programs``: a folder for the exported forward solve (:func:`gpjax_pump.calibrate.forward`).
+    """
     import time
 
     import jax.numpy as jnp
@@ -116,7 +120,7 @@ def synthesize(
         geometry = geometry_build.build_geometry(pump)
     op = operating_point(jnp.asarray(n), jnp.asarray(p), jnp.asarray(suction_bar + 0 * p), t)
     say(f"solving {len(grid)} operating points (the first solve compiles, minutes)")
-    flow, torque, conv = cal.forward(pump, geometry, op)
+    flow, torque, conv = cal.forward(pump, geometry, op, programs=programs)
     flow = np.asarray(flow) / u.LPM
     conv = np.asarray(conv)
     has_torque = torque is not None

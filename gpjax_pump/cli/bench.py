@@ -22,6 +22,7 @@ from .common import (
     info,
     load_pump_from_args,
     parse_axis,
+    programs_dir,
 )
 
 __all__ = ["register", "run"]
@@ -103,6 +104,7 @@ def run_synth(args: argparse.Namespace) -> int:
             source=str(args.pump),
             overrides=list(args.overrides),
             progress=say,
+            programs=programs_dir(args),
         )
     except SynthError as e:
         info(f"error: {e}")

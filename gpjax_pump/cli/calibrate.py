@@ -25,6 +25,7 @@ from .common import (
     emit,
     info,
     load_pump_from_args,
+    programs_dir,
     staged_files,
     to_jsonable,
 )
@@ -120,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
             max_steps=args.max_steps,
             progress=say,
             targets=targets,
+            programs=programs_dir(args),
         )
     except cal.CalibrationError as e:
         info(f"error: {e}")
