@@ -19,6 +19,7 @@ from .common import (
     add_json_option,
     add_pump_argument,
     emit,
+    geometry_of,
     info,
     load_pump_from_args,
     parse_axis,
@@ -104,6 +105,7 @@ def run_synth(args: argparse.Namespace) -> int:
             source=str(args.pump),
             overrides=list(args.overrides),
             progress=say,
+            geometry=geometry_of(args, pump),
             programs=programs_dir(args),
         )
     except SynthError as e:

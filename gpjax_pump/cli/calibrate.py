@@ -23,6 +23,7 @@ from .common import (
     add_json_option,
     add_pump_argument,
     emit,
+    geometry_of,
     info,
     load_pump_from_args,
     programs_dir,
@@ -121,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
             max_steps=args.max_steps,
             progress=say,
             targets=targets,
+            geometry=geometry_of(args, pump),
             programs=programs_dir(args),
         )
     except cal.CalibrationError as e:
