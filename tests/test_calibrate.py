@@ -168,6 +168,17 @@ def test_loss_gradient_matches_central_differences(pump, geometry, truth_file):
     assert grad_u / dh_du == pytest.approx(fd, rel=2e-3)
 
 
+def test_plain_and_exported_forward_agree(pump, geometry, tmp_path):
+    """The library default (a plain jit) and the exported program the commands and the tests
+    above use give the same flow and torque."""
+    op = operating_point(np.asarray(SPEEDS), np.full(2, PRESSURE), 0.0, np.full(2, TEMPERATURE))
+    plain = cal.forward(pump, geometry, op)
+    exported = cal.forward(pump, geometry, op, programs=PROGRAMS or tmp_path)
+    for a, b in zip(plain, exported, strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12)
+    assert np.asarray(plain[2]).all()
+
+
 def test_recovers_lateral_gap_from_noise_free_data(pump, geometry, truth_file):
     data = load_performance_csv(truth_file)
     assert data.is_synthetic()
