@@ -267,11 +267,8 @@ def model_outputs(pump: Pump, geometry, op: OperatingPoint, rebuild_geometry: bo
     return res.flow, torque, converged
 
 
-def _forward_fn(pump, geometry, op):
+def _forward(pump, geometry, op):
     return model_outputs(pump, geometry, op)
-
-
-_forward = eqx.filter_jit(_forward_fn)
 
 
 def forward(pump: Pump, geometry, op: OperatingPoint, programs=None):
@@ -281,9 +278,7 @@ def forward(pump: Pump, geometry, op: OperatingPoint, programs=None):
     so that a later process loads it instead of tracing the solve again; None: a plain jit.
     """
     args = (anonymous(pump), geometry, op)
-    if programs is None:
-        return _forward(*args)
-    return cached_call(_forward_fn, "calibrate-forward", args, programs)[0]
+    return cached_call(_forward, "calibrate-forward", args, programs)[0]
 
 
 class _Problem(eqx.Module):
@@ -334,12 +329,9 @@ def _residuals(u_, prob: _Problem, active):
     return r, (r, flow, t, converged)
 
 
-def _value_and_jac_fn(u_, prob: _Problem, active):
+def _value_and_jac(u_, prob: _Problem, active):
     jac, aux = jax.jacfwd(_residuals, has_aux=True)(u_, prob, active)
     return jac, aux
-
-
-_value_and_jac = eqx.filter_jit(_value_and_jac_fn)
 
 
 @dataclasses.dataclass
@@ -475,11 +467,8 @@ class CalibrationProblem:
     def evaluate(self, u_, active=None) -> Evaluation:
         active = self.active if active is None else np.asarray(active, dtype=bool)
         args = (jnp.asarray(u_, dtype=jnp.float64), self._prob, jnp.asarray(active))
-        if self.programs is None:
-            jac, (r, flow, torque, conv) = _value_and_jac(*args)
-        else:
-            out = cached_call(_value_and_jac_fn, "calibrate-jacobian", args, self.programs)[0]
-            jac, (r, flow, torque, conv) = out
+        out, _ = cached_call(_value_and_jac, "calibrate-jacobian", args, self.programs)
+        jac, (r, flow, torque, conv) = out
         return Evaluation(
             u=np.asarray(u_, dtype=float),
             r=np.asarray(r),
