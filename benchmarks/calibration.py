@@ -16,14 +16,13 @@ benchmarks/results/).
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import jax
 import numpy as np
+from _record import write_record
 
 import gpjax_pump  # noqa: F401  (float64)
 from gpjax_pump import calibrate as cal
@@ -105,11 +104,7 @@ def main() -> None:
         "machine": "shared 2-core CPU (timings vary up to 2x with the load)",
         "jax": jax.__version__,
     }
-    folder = Path(__file__).resolve().parent / "results"
-    folder.mkdir(parents=True, exist_ok=True)
-    name = "calibration_quick.json" if args.quick else "calibration.json"
-    (folder / name).write_text(json.dumps(out, indent=2) + "\n")
-    print(json.dumps(out))
+    write_record("calibration_quick" if args.quick else "calibration", out)
 
 
 if __name__ == "__main__":

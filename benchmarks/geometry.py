@@ -14,15 +14,14 @@ benchmarks/results/geometry.json).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import jax
+from _record import write_record
 
 import gpjax_pump
 from gpjax_pump.geometry.build import build_geometry
@@ -80,13 +79,7 @@ def main(argv=None):
             "gpjax_pump": gpjax_pump.__version__,
         },
     }
-    folder = Path(__file__).resolve().parent / "results"
-    try:
-        folder.mkdir(exist_ok=True)
-        (folder / "geometry.json").write_text(json.dumps(out, indent=2))
-    except OSError:
-        pass
-    print(json.dumps(out))
+    write_record("geometry", out)
     return 0
 
 

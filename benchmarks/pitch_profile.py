@@ -19,13 +19,12 @@ goes to stderr; the last line of stdout is the JSON (also written to benchmarks/
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
-from pathlib import Path
 
 import jax
 import numpy as np
+from _record import write_record
 
 import gpjax_pump
 from gpjax_pump.hydraulics import integrate as ig
@@ -119,13 +118,7 @@ def main(argv=None):
         "jacobian_nonzeros_per_row": pattern.sum(axis=1).tolist(),
         "colours_without_port_rows": len(colours),
     }
-    folder = Path(__file__).resolve().parent / "results"
-    try:
-        folder.mkdir(exist_ok=True)
-        (folder / "pitch_profile.json").write_text(json.dumps(out, indent=2))
-    except OSError:
-        pass
-    print(json.dumps(out))
+    write_record("pitch_profile", out)
 
 
 if __name__ == "__main__":

@@ -33,19 +33,18 @@ to stderr; the last line of stdout is the JSON (also written to benchmarks/resul
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _record import write_record
 from scipy.integrate import solve_ivp
 
 import gpjax_pump
@@ -373,14 +372,8 @@ def main(argv=None):
         "points": rows,
         "machine": machine(),
     }
-    folder = Path(__file__).resolve().parent / "results"
-    try:
-        folder.mkdir(exist_ok=True)
-        name = "steady_state" + ("_quick" if args.quick else "") + ("_set" if args.set else "")
-        (folder / f"{name}.json").write_text(json.dumps(out, indent=2, default=_plain))
-    except OSError:
-        pass
-    print(json.dumps(out, default=_plain))
+    name = "steady_state" + ("_quick" if args.quick else "") + ("_set" if args.set else "")
+    write_record(name, out, default=_plain)
 
 
 if __name__ == "__main__":

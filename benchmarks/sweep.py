@@ -34,6 +34,7 @@ from pathlib import Path
 
 import jax
 import numpy as np
+from _record import write_record
 
 import gpjax_pump
 from gpjax_pump import simulate as sim
@@ -215,14 +216,7 @@ def main(argv=None):
         "b4": r4,
         "machine": machine(),
     }
-    folder = Path(__file__).resolve().parent / "results"
-    try:
-        folder.mkdir(exist_ok=True)
-        name = "sweep_quick.json" if args.quick else "sweep.json"
-        (folder / name).write_text(json.dumps(out, indent=2))
-    except OSError:
-        pass
-    print(json.dumps(out))
+    write_record("sweep_quick" if args.quick else "sweep", out)
 
 
 if __name__ == "__main__":
