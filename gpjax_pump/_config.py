@@ -11,9 +11,20 @@ On a CPU it also turns off XLA's multi-threaded Eigen kernels (``XLA_FLAGS``
 once with every XLA thread parked and the Eigen pool wedged (the same failure as
 PyAutoLabs/PyAutoFit#1528, which this flag cured there). The flag is read when JAX starts
 its CPU backend, so it only takes effect if nothing ran on JAX before this import.
+
+For the same reason it runs the LAPACK that jaxlib calls on the CPU (scipy's OpenBLAS) on one
+thread, unless ``GPJAX_PUMP_LAPACK_THREADS`` or ``OPENBLAS_NUM_THREADS`` says otherwise. Each
+step of the implicit integrator factorises and solves 26 x 26 systems, the monodromy matrix
+with 26 right-hand sides at once; OpenBLAS splits those solves over its threads, and waiting
+for them cost more than they gained: the coupled steady state of ref-8.2cc at three operating
+points took 1.35 / 1.27 / 1.61 s with two threads and 0.96 / 0.93 / 1.12 s with one (this
+machine, one process each, the same answers to the last bit). numpy's own BLAS is a different
+library and is left alone.
 """
 
+import ctypes
 import os
+from pathlib import Path
 
 import jax
 
@@ -22,3 +33,36 @@ jax.config.update("jax_enable_x64", True)
 _EIGEN_FLAG = "--xla_cpu_multi_thread_eigen"
 if _EIGEN_FLAG not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + f" {_EIGEN_FLAG}=false").strip()
+
+
+_LAPACK_THREADS = "GPJAX_PUMP_LAPACK_THREADS"
+_SET_THREADS = ("scipy_openblas_set_num_threads", "scipy_openblas_set_num_threads64_")
+
+
+def _limit_lapack_threads() -> int | None:
+    """Set the thread count of scipy's OpenBLAS; returns it, or None where it was left alone
+    (the user chose through ``OPENBLAS_NUM_THREADS``, or no such library was found)."""
+    if _LAPACK_THREADS not in os.environ and "OPENBLAS_NUM_THREADS" in os.environ:
+        return None
+    threads = int(os.environ.get(_LAPACK_THREADS, "1"))
+    try:
+        import scipy
+        import scipy.linalg.cython_lapack  # noqa: F401  (loads the library jaxlib calls)
+    except ImportError:
+        return None
+    root = Path(scipy.__file__).parent
+    found = [*root.parent.glob("scipy.libs/*openblas*"), *root.glob(".dylibs/*openblas*")]
+    for path in sorted(found):
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError:
+            continue
+        for name in _SET_THREADS:
+            setter = getattr(lib, name, None)
+            if setter is not None:
+                setter(ctypes.c_int(threads))
+                return threads
+    return None
+
+
+LAPACK_THREADS = _limit_lapack_threads()
