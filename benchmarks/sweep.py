@@ -1,21 +1,25 @@
 """B2 and B4 of the performance guide: a performance map, and compile time with the cache.
 
-    .venv/bin/python benchmarks/sweep.py [--quick]
+    .venv/bin/python benchmarks/sweep.py [--quick] [--vmap] [--b2-only | --b4-only]
 
 - **B2** (in this process): the 60-point map of ref-8.2cc (1000..3500 rpm step 500 x 50..250 bar
   step 50 x 30, 60 degC) solved by :func:`gpjax_pump.sweep.sweep` (one chunk over the
-  devices, batched the sweep's default way, ``batch="auto"``, and also vmapped) against a
-  Python loop over the jitted single-point :func:`gpjax_pump.simulate.solve`, each timed after
-  its compilation (a first call of the same shape, not timed). The tables are compared (max
-  relative difference of the flow). ``--quick``: 2 x 2 x 1 points.
+  devices, batched the sweep's default way, ``batch="auto"``, and with ``--quick`` or
+  ``--vmap`` also vmapped) against a Python loop over the jitted single-point
+  :func:`gpjax_pump.simulate.solve`, each timed after its compilation (a first call of the
+  same shape, not timed). The tables are compared (max relative difference of the flow).
+  ``--quick``: 2 x 2 x 1 points. The full map is not vmapped by default: on this machine's
+  CPU (jaxlib 0.10.2) the vmapped 60-point solve hung twice, its threads parked in a lock
+  inside jaxlib's LAPACK kernels (with the LAPACK on one thread and on two); the 2- and
+  4-point batches of the tests and of ``--quick`` finish.
 - **B4** (fresh subprocesses): ``gpjax-pump sweep`` of a small grid in chunks of equal size,
   twice with the same empty persistent cache (``GPJAX_PUMP_CACHE_DIR`` in a temporary folder):
   cold, then warm. A chunk after the first is pure computation, so the first chunk's excess
   over it is the solve's compilation (cold) or its load from the cache (warm); the time to
   start computing is the process's wall time less the chunks' computation (start-up, imports,
   geometry build, compilation or cache load). ``--quick``: 2 points in chunks of 1.
-  ``--b4-only`` skips B2 (its keys are null).
 
+``--b4-only`` skips B2 and ``--b2-only`` skips B4 (the skipped figure's keys are null).
 Progress goes to stderr; the last line of stdout is the JSON (also written to
 benchmarks/results/). The figures are wall times on whatever else the machine is running.
 """
@@ -61,7 +65,7 @@ def machine():
     }
 
 
-def b2(grid):
+def b2(grid, vmap):
     pump = gpjax_pump.load_pump(PUMP)
     t = time.perf_counter()
     model = sim.build_model(pump)
@@ -72,7 +76,7 @@ def b2(grid):
     log(f"B2: {n} points; model built in {build_s:.1f} s")
 
     runs = {}
-    for mode in ("auto", "vmap"):
+    for mode in ("auto", "vmap") if vmap else ("auto",):
         t = time.perf_counter()
         first = sweep(pump, *grid, model=model, progress=False, batch=mode)
         compile_s = time.perf_counter() - t
@@ -83,7 +87,7 @@ def b2(grid):
         log(f"B2: batched ({again.batch}) {seconds:.1f} s ({seconds / n:.2f} s a point)")
         runs[mode] = (first, again, compile_s, seconds)
     first, batched, batched_compile_s, batched_s = runs["auto"]
-    vmapped, vmap_s = runs["vmap"][1], runs["vmap"][3]
+    vmapped, vmap_s = (runs["vmap"][1], runs["vmap"][3]) if vmap else (None, None)
 
     op = lambda p: sim.operating_point(p[0], p[1], 0.0, p[2])  # noqa: E731
     t = time.perf_counter()
@@ -111,12 +115,14 @@ def b2(grid):
         "batched_seconds_per_point": batched_s / n,
         "batched_mode": batched.batch,
         "batched_chunk_size": batched.chunk_size,
-        "vmap_first_call_seconds": runs["vmap"][2],
+        "vmap_first_call_seconds": runs["vmap"][2] if vmap else None,
         "vmap_seconds": vmap_s,
-        "vmap_seconds_per_point": vmap_s / n,
-        "speedup_vmap_vs_loop": loop_s / vmap_s,
-        "converged_vmap": vmapped.converged,
-        "max_flow_rel_diff_vmap": float(np.max(np.abs(vmapped.column("flow_lpm") / flow_l - 1.0))),
+        "vmap_seconds_per_point": None if vmap_s is None else vmap_s / n,
+        "speedup_vmap_vs_loop": None if vmap_s is None else loop_s / vmap_s,
+        "converged_vmap": None if vmapped is None else vmapped.converged,
+        "max_flow_rel_diff_vmap": None
+        if vmapped is None
+        else float(np.max(np.abs(vmapped.column("flow_lpm") / flow_l - 1.0))),
         "batched_devices": batched.devices,
         "single_first_call_seconds": single_compile_s,
         "loop_seconds": loop_s,
@@ -196,27 +202,35 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="4-point map, 2-point compile check")
     ap.add_argument("--b4-only", action="store_true", help="skip B2 (its keys are null)")
+    ap.add_argument("--b2-only", action="store_true", help="skip B4 (its keys are null)")
+    ap.add_argument(
+        "--vmap", action="store_true", help="also time the vmapped batch (always with --quick)"
+    )
     args = ap.parse_args(argv)
     grid = QUICK_GRID if args.quick else FULL_GRID
 
-    r2 = None if args.b4_only else b2(grid)
-    r4 = b4(args.quick)
+    r2 = None if args.b4_only else b2(grid, args.quick or args.vmap)
+    r4 = None if args.b2_only else b4(args.quick)
+    b4_keys = {
+        "b4_cold_compile_seconds": ("cold", "solve_compile_seconds"),
+        "b4_cold_start_seconds": ("cold", "start_seconds"),
+        "b4_warm_start_seconds": ("warm", "start_seconds"),
+        "b4_warm_load_seconds": ("warm", "solve_compile_seconds"),
+        "b4_cold_wall_seconds": ("cold", "wall_seconds"),
+        "b4_warm_wall_seconds": ("warm", "wall_seconds"),
+    }
     out = {
         "benchmark": "sweep",
         "quick": args.quick,
         "pump": PUMP,
         **{k: None if r2 is None else r2[v] for k, v in B2_KEYS.items()},
-        "b4_cold_compile_seconds": r4["cold"]["solve_compile_seconds"],
-        "b4_cold_start_seconds": r4["cold"]["start_seconds"],
-        "b4_warm_start_seconds": r4["warm"]["start_seconds"],
-        "b4_warm_load_seconds": r4["warm"]["solve_compile_seconds"],
-        "b4_cold_wall_seconds": r4["cold"]["wall_seconds"],
-        "b4_warm_wall_seconds": r4["warm"]["wall_seconds"],
+        **{k: None if r4 is None else r4[a][b] for k, (a, b) in b4_keys.items()},
         "b2": r2,
         "b4": r4,
         "machine": machine(),
     }
-    write_record("sweep_quick" if args.quick else "sweep", out)
+    name = "sweep_quick" if args.quick else "sweep"
+    write_record(name + ("_b2" if args.b2_only else "_b4" if args.b4_only else ""), out)
 
 
 if __name__ == "__main__":

@@ -107,7 +107,9 @@ def batch_mode(batch: str) -> str:
     member runs the loops of the slowest; what an accelerator wants), ``"map"`` runs them one
     after the other inside the one compiled program (``jax.lax.map``: each point stops at its
     own convergence). ``"auto"``: ``"map"`` on a CPU, where vectorising these small dense
-    systems gains nothing and the waiting costs (benchmarks/sweep.py), else ``"vmap"``."""
+    systems gains nothing and the waiting costs (benchmarks/sweep.py), else ``"vmap"``. (On
+    a CPU a vmapped 60-point batch also hung twice, with jaxlib 0.10.2, its threads waiting
+    on a lock inside jaxlib's LAPACK kernels; batches of 2 and 4 points finish.)"""
     if batch not in BATCH_MODES:
         raise ValueError(f"batch = {batch!r}; allowed: one of {', '.join(BATCH_MODES)}")
     if batch == "auto":
