@@ -10,6 +10,7 @@ device count is fixed when JAX starts.
 from __future__ import annotations
 
 import csv
+import importlib
 import json
 import math
 import os
@@ -362,3 +363,23 @@ def test_figures_of_a_full_map(tmp_path):
     assert all(p.stat().st_size > 0 for p in files)
     assert sorted(p.name for p in tmp_path.iterdir()) == names  # no temporary files left
     assert np.isnan(_synthetic_map().column("flow_lpm")).sum() == 0  # values kept in the rows
+
+
+def test_a_second_sweep_of_the_same_shape_is_not_traced_again(pump, model, swept, monkeypatch):
+    """The single-device solve is one function per batch mode, so its jitted program is
+    reused: a closure made anew per call was traced (and compiled) again every time."""
+    sweep_module = importlib.import_module("gpjax_pump.sweep")
+    traced = []
+    solve = sweep_module.sim.solve
+
+    def counting(*args, **kwargs):
+        traced.append(1)  # runs only while JAX traces
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(sweep_module.sim, "solve", counting)
+    again = sweep(pump, SPEEDS, PRESSURE, TEMPERATURE, model=model, progress=False)
+    first = len(traced)
+    sweep(pump, SPEEDS, PRESSURE, TEMPERATURE, model=model, progress=False)
+    assert len(traced) == first
+    for a, b in zip(again.rows, swept.rows, strict=True):
+        _assert_rows_close(a, b, rtol=0.0)
