@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import functools
 import itertools
 import math
 import os
@@ -265,8 +264,8 @@ class _Sharder:
     def solve(self, model, op):
         if not self.multi:
             mode = self.batch_mode
-            fn = _one_device(mode)
-            return cached_call(fn, f"sweep-{mode}", (model, op), self.programs)[0]
+            args = (model, op, mode)
+            return cached_call(_solve_on_one_device, f"sweep-{mode}", args, self.programs)[0]
         return _sharded_solve(model, op, self.mesh, self.batch_mode)
 
     def model(self, model):
@@ -292,17 +291,12 @@ class _Sharder:
         return jax.tree_util.tree_map(np.asarray, jax.device_get(res))
 
 
-@functools.cache
-def _one_device(mode: str):
-    """The single-device solve in one batch mode, one function object per mode: a jitted call
-    (``cached_call`` without a folder) is cached by its function, so a closure made anew for
-    each chunk was traced and compiled again every time (about 25 s for a 4-point chunk of
-    ref-8.2cc, from the persistent compilation cache, against 4.8 s of solving)."""
-
-    def one_device(m, o):
-        return sim.solve(m, o, batch=mode)
-
-    return one_device
+def _solve_on_one_device(model, op, batch):
+    # A module-level function with the batch mode as a (static) argument, like
+    # _sharded_solve: a jitted call is cached by its function, and the closure over the mode
+    # that each chunk made anew was traced and compiled again every time (about 25 s for a
+    # 4-point chunk of ref-8.2cc, against 4.8 s of solving).
+    return sim.solve(model, op, batch=batch)
 
 
 @eqx.filter_jit

@@ -366,8 +366,9 @@ def test_figures_of_a_full_map(tmp_path):
 
 
 def test_a_second_sweep_of_the_same_shape_is_not_traced_again(pump, model, swept, monkeypatch):
-    """The single-device solve is one function per batch mode, so its jitted program is
-    reused: a closure made anew per call was traced (and compiled) again every time."""
+    """The single-device solve is a module-level function, the batch mode an argument, so its
+    jitted program is reused: a closure made anew per call was traced (and compiled) again
+    every time."""
     sweep_module = importlib.import_module("gpjax_pump.sweep")
     traced = []
     solve = sweep_module.sim.solve
