@@ -71,7 +71,7 @@ def main(argv=None):
 
     def step_and_sensitivity(nd, s):
         y, fac, Jy, _ = ig.radau_step(f, nd, s, h, opts.stage_newton)
-        return y, ig.step_sensitivity(fac, Jy, h)
+        return y, ig.step_sensitivity(fac, Jy, h, y)
 
     ms = {}
     cases = [

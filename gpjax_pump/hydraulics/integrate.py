@@ -50,6 +50,26 @@ def _eigen():
 _D, _V, _VINV = _eigen()
 
 
+def after(first, x):
+    """``x``, made to depend on ``first`` so that it is not computed before.
+
+    jaxlib 0.10's batched LAPACK kernels on the CPU (what ``vmap`` makes of an LU) split the
+    batch over XLA's worker pool and wait for the pieces on a worker thread. When two such
+    kernels that do not depend on each other (the real and the complex factorisation of a
+    step) start together on a two-thread pool, both workers wait and nothing runs the pieces:
+    the process hangs (gdb: both in ``ParallelBatchMap`` under ``lapack_dgetrf_ffi`` and
+    ``lapack_zgetrf_ffi``, or ``lapack_dtrsm_ffi`` and ``lapack_zgetrf_ffi``). So every
+    LAPACK call of a step waits for the one before it: real LU, complex LU, then each
+    solve, the sensitivity's after the stage iterations', the sub-steps' after those. The
+    dependence is arithmetic (zero times an entry of ``first``, taken as 0 where that is not
+    finite, so that a failed step cannot poison the state its sub-steps start from): with an
+    optimization barrier between the two LUs instead, the process hung the same way.
+    """
+    first = jnp.real(jax.tree_util.tree_leaves(first)[0].ravel()[0])
+    zero = 0.0 * jnp.where(jnp.isfinite(first), first, 0.0)
+    return x + zero.astype(x.dtype)
+
+
 class Factors:
     """LU factorisations of I - h d_k J for the real and the complex eigenvalue of A."""
 
@@ -57,15 +77,16 @@ class Factors:
         n = J.shape[0]
         eye = jnp.eye(n)
         self.real = jsl.lu_factor(eye - h * float(_D[0].real) * J)
-        self.cplx = jsl.lu_factor(eye.astype(jnp.complex128) - h * complex(_D[1]) * J)
+        a_cplx = after(self.real, eye.astype(jnp.complex128) - h * complex(_D[1]) * J)
+        self.cplx = jsl.lu_factor(a_cplx)
 
     def solve(self, R):
         """(I - h A (x) J)^{-1} R for R of shape (3, n) or (3, n, k) (real)."""
         vinv = jnp.asarray(_VINV)
         v = jnp.asarray(_V)
         W = jnp.tensordot(vinv, R.astype(jnp.complex128), axes=1)
-        w0 = jsl.lu_solve(self.real, W[0].real).astype(jnp.complex128)
-        w1 = jsl.lu_solve(self.cplx, W[1])
+        w0 = jsl.lu_solve(self.real, after(self.cplx, W[0].real)).astype(jnp.complex128)
+        w1 = jsl.lu_solve(self.cplx, after(w0, W[1]))
         Wn = jnp.stack([w0, w1, jnp.conj(w1)])
         return jnp.tensordot(v, Wn, axes=1).real
 
@@ -96,11 +117,12 @@ def radau_step(f, nodes, y, h, newton: int):
     return y + Z[2], fac, J, res[-1]
 
 
-def step_sensitivity(fac: Factors, J, h):
-    """dy_{n+1}/dy_n of a converged Radau step with the simplified Jacobian J."""
+def step_sensitivity(fac: Factors, J, h, y_next):
+    """dy_{n+1}/dy_n of a converged Radau step with the simplified Jacobian J (its solves
+    ordered after the step's own, which gave ``y_next``: see :func:`after`)."""
     n = J.shape[0]
     c = jnp.asarray(RADAU_C)
-    R = h * c[:, None, None] * J[None]
+    R = after(y_next, h * c[:, None, None] * J[None])
     X = fac.solve(R)
     return jnp.eye(n) + X[2]
 
@@ -156,7 +178,7 @@ def _substeps(f, make_node, t0, h, y, newton, tol, sensitivity, max_attempts, sk
         y1, fac, J, res = attempt(t0 + done, hs, yy)
         ok = (res < tol) & jnp.all(jnp.isfinite(y1))
         if sensitivity:
-            M1 = step_sensitivity(fac, J, hs) @ M
+            M1 = step_sensitivity(fac, J, hs, y1) @ M
             M = jnp.where(ok, M1, M)
         yy = jnp.where(ok, y1, yy)
         done = jnp.where(ok, done + hs, done)
@@ -209,10 +231,11 @@ def integrate(
         y1, fac, J, res = radau_step(f, nd, y, h, newton)
         ok = (res < tol) & jnp.all(jnp.isfinite(y1))
         if sensitivity:
-            S1 = step_sensitivity(fac, J, h)
+            S1 = step_sensitivity(fac, J, h, y1)
         if make_node is not None:
+            y_sub = after(S1, y) if sensitivity else y
             y2, S2, _, res2 = _substeps(
-                f, make_node, t, h, y, newton, tol, sensitivity, max_attempts, skip=ok
+                f, make_node, t, h, y_sub, newton, tol, sensitivity, max_attempts, skip=ok
             )
             y1 = jnp.where(ok, y1, y2)
             res = jnp.where(ok, res, res2)
