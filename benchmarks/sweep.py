@@ -8,10 +8,12 @@
   ``--vmap`` also vmapped) against a Python loop over the jitted single-point
   :func:`gpjax_pump.simulate.solve`, each timed after its compilation (a first call of the
   same shape, not timed). The tables are compared (max relative difference of the flow).
-  ``--quick``: 2 x 2 x 1 points. The full map is not vmapped by default: on this machine's
-  CPU (jaxlib 0.10.2) the vmapped 60-point solve hung twice, its threads parked in a lock
-  inside jaxlib's LAPACK kernels (with the LAPACK on one thread and on two); the 2- and
-  4-point batches of the tests and of ``--quick`` finish.
+  ``--quick``: 2 x 2 x 1 points. The full map is vmapped only with ``--vmap``: on a CPU that
+  leg is about three times slower per point than the others, and is there to show it
+  (and that it finishes: jaxlib 0.10's batched LAPACK kernels used to deadlock it, see
+  :func:`gpjax_pump.hydraulics.integrate.after`). Each leg's record (``legs``) has its
+  times, convergence, coupling iterations and its largest flow and torque differences from
+  the loop.
 - **B4** (fresh subprocesses): ``gpjax-pump sweep`` of a small grid in chunks of equal size,
   twice with the same empty persistent cache (``GPJAX_PUMP_CACHE_DIR`` in a temporary folder):
   cold, then warm. A chunk after the first is pure computation, so the first chunk's excess
@@ -86,8 +88,6 @@ def b2(grid, vmap):
         seconds = time.perf_counter() - t
         log(f"B2: batched ({again.batch}) {seconds:.1f} s ({seconds / n:.2f} s a point)")
         runs[mode] = (first, again, compile_s, seconds)
-    first, batched, batched_compile_s, batched_s = runs["auto"]
-    vmapped, vmap_s = (runs["vmap"][1], runs["vmap"][3]) if vmap else (None, None)
 
     op = lambda p: sim.operating_point(p[0], p[1], 0.0, p[2])  # noqa: E731
     t = time.perf_counter()
@@ -104,35 +104,44 @@ def b2(grid, vmap):
     loop_s = time.perf_counter() - t
     log(f"B2: loop {loop_s:.1f} s ({loop_s / n:.2f} s a point)")
 
-    flow_b = batched.column("flow_lpm")
     flow_l = np.asarray([r["flow_lpm"] for r in rows])
+    torque_l = np.asarray([r["torque_Nm"] for r in rows])
+    legs = {}
+    for mode, (first, again, compile_s, seconds) in runs.items():
+        legs[again.batch if mode == "auto" else mode] = {
+            "first_call_seconds": compile_s,
+            "seconds": seconds,
+            "seconds_per_point": seconds / n,
+            "speedup_vs_loop": loop_s / seconds,
+            "converged": again.converged,
+            "coupling_iterations": again.column("coupling_iterations").tolist(),
+            "max_flow_rel_diff_vs_loop": float(
+                np.max(np.abs(again.column("flow_lpm") / flow_l - 1))
+            ),
+            "max_torque_rel_diff_vs_loop": float(
+                np.max(np.abs(again.column("torque_Nm") / torque_l - 1))
+            ),
+            "first_and_second_identical": first.rows == again.rows,
+            "chunk_size": again.chunk_size,
+            "devices": again.devices,
+        }
+    batched = runs["auto"][1]
     return {
         "points": n,
         "grid": {"speeds_rpm": grid[0], "pressures_bar": grid[1], "temperatures_C": grid[2]},
         "build_seconds": build_s,
-        "batched_first_call_seconds": batched_compile_s,
-        "batched_seconds": batched_s,
-        "batched_seconds_per_point": batched_s / n,
         "batched_mode": batched.batch,
-        "batched_chunk_size": batched.chunk_size,
-        "vmap_first_call_seconds": runs["vmap"][2] if vmap else None,
-        "vmap_seconds": vmap_s,
-        "vmap_seconds_per_point": None if vmap_s is None else vmap_s / n,
-        "speedup_vmap_vs_loop": None if vmap_s is None else loop_s / vmap_s,
-        "converged_vmap": None if vmapped is None else vmapped.converged,
-        "max_flow_rel_diff_vmap": None
-        if vmapped is None
-        else float(np.max(np.abs(vmapped.column("flow_lpm") / flow_l - 1.0))),
-        "batched_devices": batched.devices,
+        "batched_seconds": runs["auto"][3],
+        "batched_seconds_per_point": runs["auto"][3] / n,
+        "speedup_batched_vs_loop": loop_s / runs["auto"][3],
+        "vmap_seconds": runs["vmap"][3] if "vmap" in runs else None,
+        "legs": legs,
         "single_first_call_seconds": single_compile_s,
         "loop_seconds": loop_s,
         "loop_seconds_per_point": loop_s / n,
         "loop_point_seconds": times,
-        "speedup_batched_vs_loop": loop_s / batched_s,
-        "converged_batched": batched.converged,
         "converged_loop": int(sum(bool(r["converged"]) for r in rows)),
-        "max_flow_rel_diff": float(np.max(np.abs(flow_b / flow_l - 1.0))),
-        "first_and_second_batched_identical": first.rows == batched.rows,
+        "loop_coupling_iterations": [r["coupling_iterations"] for r in rows],
     }
 
 

@@ -106,10 +106,13 @@ def batch_mode(batch: str) -> str:
     """The way a batch of operating points is solved: ``"vmap"`` vectorises the points (every
     member runs the loops of the slowest; what an accelerator wants), ``"map"`` runs them one
     after the other inside the one compiled program (``jax.lax.map``: each point stops at its
-    own convergence). ``"auto"``: ``"map"`` on a CPU, where vectorising these small dense
-    systems gains nothing and the waiting costs (benchmarks/sweep.py), else ``"vmap"``. (On
-    a CPU a vmapped 60-point batch also hung twice, with jaxlib 0.10.2, its threads waiting
-    on a lock inside jaxlib's LAPACK kernels; batches of 2 and 4 points finish.)"""
+    own convergence).
+
+    ``"auto"``: ``"map"`` on a CPU, else ``"vmap"``. On a CPU vectorising gains nothing and
+    the waiting costs: one pitch of ref-8.2cc vmapped over 60 copies of one point took
+    90.6 ms a point against 95.4 ms for the point alone (the work is arithmetic, not
+    dispatch), and over 60 different points 299 ms a point (a step that one member must redo
+    in sub-steps is redone for all)."""
     if batch not in BATCH_MODES:
         raise ValueError(f"batch = {batch!r}; allowed: one of {', '.join(BATCH_MODES)}")
     if batch == "auto":
