@@ -62,10 +62,11 @@ def after(first, x):
     LAPACK call of a step waits for the one before it: real LU, complex LU, then each
     solve, the sensitivity's after the stage iterations', the sub-steps' after those. The
     dependence is arithmetic (zero times an entry of ``first``, taken as 0 where that is not
-    finite, so that a failed step cannot poison the state its sub-steps start from): with an
-    optimization barrier between the two LUs instead, the process hung the same way.
+    finite, so that a failed step cannot poison the state its sub-steps start from, and
+    without a tangent, so that it cannot poison tangents either): with an optimization
+    barrier between the two LUs instead, the process hung the same way.
     """
-    first = jnp.real(jax.tree_util.tree_leaves(first)[0].ravel()[0])
+    first = jax.lax.stop_gradient(jnp.real(jax.tree_util.tree_leaves(first)[0].ravel()[0]))
     zero = 0.0 * jnp.where(jnp.isfinite(first), first, 0.0)
     return x + zero.astype(x.dtype)
 
