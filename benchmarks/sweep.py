@@ -7,9 +7,9 @@
   devices, batched the sweep's default way, ``batch="auto"``, and with ``--quick`` or
   ``--vmap`` also vmapped) against a Python loop over the jitted single-point
   :func:`gpjax_pump.simulate.solve`, each timed after its compilation (a first call of the
-  same shape, not timed). The tables are compared (max relative difference of the flow).
-  ``--quick``: 2 x 2 x 1 points. The full map is vmapped only with ``--vmap``: on a CPU that
-  leg is about three times slower per point than the others, and is there to show it
+  same shape, not timed). The tables are compared (max relative differences of flow and torque).
+  ``--quick``: 2 x 2 x 1 points. The full map is vmapped only with ``--vmap``: on this CPU that
+  leg took 5.09 s a point against 1.09 s for map (the last full run), and is there to show it
   (and that it finishes: jaxlib 0.10's batched LAPACK kernels used to deadlock it, see
   :func:`gpjax_pump.hydraulics.integrate.after`). Each leg's record (``legs``) has its
   times, convergence, coupling iterations and its largest flow and torque differences from
