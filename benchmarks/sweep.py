@@ -9,8 +9,9 @@
   :func:`gpjax_pump.simulate.solve`, each timed after its compilation (a first call of the
   same shape, not timed). The tables are compared (max relative differences of flow and torque).
   ``--quick``: 2 x 2 x 1 points. The full map is vmapped only with ``--vmap``: on this CPU that
-  leg took 5.09 s a point against 1.09 s for map (the last full run), and is there to show it
-  (and that it finishes: jaxlib 0.10's batched LAPACK kernels used to deadlock it, see
+  leg took 5.09 s a point against 1.09 s for map (the last run with it, before the coupled
+  solve's relaxation pitches went from three to one), and is there to show it (and that it
+  finishes: jaxlib 0.10's batched LAPACK kernels used to deadlock it, see
   :func:`gpjax_pump.hydraulics.integrate.after`). Each leg's record (``legs``) has its
   times, convergence, coupling iterations and its largest flow and torque differences from
   the loop.

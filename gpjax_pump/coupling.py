@@ -53,6 +53,10 @@ class CouplingOptions(eqx.Module):
 
     tol: float = eqx.field(static=True, default=1e-8)  # m, on the largest component change
     max_iter: int = eqx.field(static=True, default=30)
+    # Relaxation pitches from the initial guess before the joint loop. One is enough: the
+    # first eccentricity step moves the orbit by ~10 bar whatever the orbit's state, so the
+    # periodic solve's three (which bring the guess's mismatch to ~0.03 bar) were wasted.
+    warmup: int = eqx.field(static=True, default=1)
 
 
 def coupling_options_from(numerics) -> CouplingOptions:
@@ -146,7 +150,7 @@ def _results(pump, geo, hyd, op, mm, sol, samples, hopts, mopts):
 def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     """The orbit and the eccentricities iterated together, from ``ecc0``.
 
-    A few plain pitches from the initial guess at ``ecc0`` settle the fast chamber modes. Then
+    A plain pitch from the initial guess at ``ecc0`` settles the fast chamber modes. Then
     each iteration integrates one pitch at the current (orbit state s, eccentricities e), with
     its monodromy and samples: the monodromy gives the Newton step of the orbit, the samples
     carried along that step (by their own sensitivities) the forces on the corrected orbit and
@@ -154,8 +158,9 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     error after a Newton step is quadratic, so G is nearly exact while the orbit converges,
     and the loop takes about as many pitches as the bearings' fixed point needs iterations,
     instead of a periodic solve (two or three pitches) for each. (Measured on ref-8.2cc: 5-10
-    iterations over 500-3500 rpm, 20-280 bar, 20-100 C; at 2000 rpm 150 bar 6 iterations and
-    9 pitches in all, where a periodic solve per evaluation of G integrated 16.)
+    iterations over 500-3500 rpm, 20-280 bar, 20-100 C, and 5-8 over the 60-point B2 map;
+    at 2000 rpm 150 bar 40 C 7 iterations and 8 pitches in all, against 6 and 9 after three
+    relaxation pitches, where a periodic solve per evaluation of G integrated 16.)
 
     It stops when the pitch mismatch is below the hydraulic tolerance and the eccentricity
     change below the coupling tolerance at the same evaluation, whose results are the answer.
@@ -165,7 +170,7 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     S = jnp.asarray(st.shift_matrix(geo.teeth))
     hyd0 = hydraulics(pump, geo, micromotion(pump, ecc0))
     w = hyd0.oil.vapour_floor
-    s_first = st.relax(hyd0, op, hopts, st.initial_guess(hyd0, op), hopts.warmup)
+    s_first = st.relax(hyd0, op, hopts, st.initial_guess(hyd0, op), copts.warmup)
     c_max = 0.999 * pump.bearings.radial_clearance
 
     def evaluate(ecc, s, k):
