@@ -127,15 +127,17 @@ def b2(grid, vmap):
             "devices": again.devices,
         }
     batched = runs["auto"][1]
+    auto = legs[batched.batch]
     return {
         "points": n,
         "grid": {"speeds_rpm": grid[0], "pressures_bar": grid[1], "temperatures_C": grid[2]},
         "build_seconds": build_s,
         "batched_mode": batched.batch,
-        "batched_seconds": runs["auto"][3],
-        "batched_seconds_per_point": runs["auto"][3] / n,
-        "speedup_batched_vs_loop": loop_s / runs["auto"][3],
-        "vmap_seconds": runs["vmap"][3] if "vmap" in runs else None,
+        # The headline figures (the last line's b2_* keys) are the default leg's own.
+        "batched_seconds": auto["seconds"],
+        "batched_seconds_per_point": auto["seconds_per_point"],
+        "speedup_batched_vs_loop": auto["speedup_vs_loop"],
+        "vmap_seconds": legs["vmap"]["seconds"] if "vmap" in runs else None,
         "legs": legs,
         "single_first_call_seconds": single_compile_s,
         "loop_seconds": loop_s,
