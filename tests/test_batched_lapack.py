@@ -30,7 +30,7 @@ def run(k):  # a stiff, mildly nonlinear chain of 26 states, with its monodromy
     f = lambda t, y: A @ y - 1e-3 * y**3 + jnp.sin(t)
     nodes = ig.step_nodes(lambda t: t, 0.0, 0.01, 40)
     y, M, _, _ = ig.integrate(f, nodes, jnp.ones(n), 0.01, 40, 4, True, False,
-                              make_node=lambda t: t, tol=1e-6)
+                              make_node=lambda t: t, tol=1e-6, extra=6)
     return jnp.concatenate([y[:, None], M], axis=1)
 
 ks = jnp.linspace(1.0, 2.0, B)

@@ -92,14 +92,21 @@ class Factors:
         return jnp.tensordot(v, Wn, axes=1).real
 
 
-def radau_step(f, nodes, y, h, newton: int):
+# Where the extra stage corrections start to be blended in, as a fraction of the tolerance.
+BLEND_FROM = 0.25
+
+
+def radau_step(f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0):
     """One Radau IIA step of y' = f(node, y); returns (y_next, factors, J, residual).
 
     ``nodes`` holds what f needs at the step's start and at its three stage points (a pytree
     with a leading axis of 4), precomputed because the grid is fixed. The stage increments
     start from zero (the stiff components would make an explicit guess overshoot) and take
     ``newton`` simplified-Newton corrections; ``residual`` is the max-norm of the last
-    correction, a convergence diagnostic.
+    correction, a convergence diagnostic. A step whose last correction is above a quarter of
+    ``tol`` takes ``extra`` more with the same factorisations, blended in as the correction
+    rises to ``tol`` (fully taken above it), before its caller falls back to sub-steps; the
+    steps that converge in ``newton`` skip them (a while loop).
     """
     n = y.shape[0]
     a = jnp.asarray(RADAU_A)
@@ -115,7 +122,34 @@ def radau_step(f, nodes, y, h, newton: int):
         return Z + dZ, jnp.max(jnp.abs(dZ))
 
     Z, res = jax.lax.scan(body, Z, None, length=newton)
-    return y + Z[2], fac, J, res[-1]
+    res = res[-1]
+    if extra > 0:
+        # A few more corrections are far cheaper than redoing the step in sub-steps (a new
+        # Jacobian and two factorisations for each): most steps that miss the tolerance after
+        # ``newton`` are converging, only slowly, because the Jacobian changes within the step
+        # (a port edge). Taking them only where the residual is above the tolerance would make
+        # the answer jump by a correction where the residual crosses it (finite differences of
+        # the flow then missed its tangent by 1 %); instead the ``extra`` corrections, a fixed
+        # count, are blended in smoothly as the residual rises from a quarter of the tolerance
+        # to the tolerance. Steps below that take exactly ``newton`` and skip the loop.
+        lo = BLEND_FROM * tol
+        x = (jnp.log(jnp.maximum(res, 1e-300)) - np.log(lo)) / (np.log(tol) - np.log(lo))
+        x = jnp.clip(x, 0.0, 1.0)
+        w = jnp.where(jnp.isfinite(res), x * x * (3.0 - 2.0 * x), 1.0)
+
+        def more(c):
+            _, _, k = c
+            return (w > 0.0) & (k < extra)
+
+        def one(c):
+            Zc, _, k = c
+            Zn, r = body(Zc, None)
+            return Zn, r, k + 1
+
+        Zx, res_x, _ = jax.lax.while_loop(more, one, (Z, res, jnp.asarray(0)))
+        Z = Z + w * (Zx - Z)
+        res = (1.0 - w) * res + w * res_x
+    return y + Z[2], fac, J, res
 
 
 def step_sensitivity(fac: Factors, J, h, y_next):
@@ -152,7 +186,7 @@ def step_nodes(make_node, t0, span, steps: int):
     return jax.vmap(jax.vmap(make_node))(t), jnp.asarray(h)
 
 
-def _substeps(f, make_node, t0, h, y, newton, tol, sensitivity, max_attempts, skip=False):
+def _substeps(f, make_node, t0, h, y, newton, tol, sensitivity, max_attempts, skip=False, extra=0):
     """Integrate over [t0, t0 + h] with step halving and doubling until every sub-step's
     stage iterations converge below ``tol``: the rare steps where a chamber's state swings
     through orders of magnitude of stiffness (a void collapsing as a cavitating chamber opens
@@ -167,7 +201,7 @@ def _substeps(f, make_node, t0, h, y, newton, tol, sensitivity, max_attempts, sk
 
     def attempt(t, hs, yy):
         nodes = jax.vmap(make_node)(t + hs * offsets)
-        return radau_step(f, nodes, yy, hs, newton)
+        return radau_step(f, nodes, yy, hs, newton, extra, tol)
 
     def cond(c):
         done, _, _, _, _, k, _ = c
@@ -210,16 +244,17 @@ def integrate(
     tol: float = 1e-6,
     max_attempts: int = 200,
     sample_monodromy: bool = False,
+    extra: int = 0,
 ):
     """Integrate y' = f(node, y) over ``span`` on the graded grid of :func:`step_nodes`.
 
     ``nodes`` is the pair returned by :func:`step_nodes`. A step whose stage iterations do not
-    converge below ``tol`` is redone by adaptive sub-steps (which need ``make_node`` to
-    evaluate f's nodes at other angles). Returns (y_end, monodromy or None, max accepted stage
-    residual, samples or None) where samples are the states at the ends of the uniform steps,
-    (steps, n) (the graded start counts as one uniform step). With ``sample_monodromy`` (and
-    ``sensitivity``) the samples are a pair (states, their derivatives with respect to y0,
-    (steps, n, n)).
+    converge below ``tol`` (in ``newton`` corrections and up to ``extra`` more) is redone by
+    adaptive sub-steps (which need ``make_node`` to evaluate f's nodes at other angles).
+    Returns (y_end, monodromy or None, max accepted stage residual, samples or None) where
+    samples are the states at the ends of the uniform steps, (steps, n) (the graded start
+    counts as one uniform step). With ``sample_monodromy`` (and ``sensitivity``) the samples
+    are a pair (states, their derivatives with respect to y0, (steps, n, n)).
     """
     keep_m = sensitivity and samples and sample_monodromy
     nodes, hs = nodes
@@ -229,14 +264,14 @@ def integrate(
     def body(carry, x):
         nd, h, t = x
         y, M = carry
-        y1, fac, J, res = radau_step(f, nd, y, h, newton)
+        y1, fac, J, res = radau_step(f, nd, y, h, newton, extra, tol)
         ok = (res < tol) & jnp.all(jnp.isfinite(y1))
         if sensitivity:
             S1 = step_sensitivity(fac, J, h, y1)
         if make_node is not None:
             y_sub = after(S1, y) if sensitivity else y
             y2, S2, _, res2 = _substeps(
-                f, make_node, t, h, y_sub, newton, tol, sensitivity, max_attempts, skip=ok
+                f, make_node, t, h, y_sub, newton, tol, sensitivity, max_attempts, ok, extra
             )
             y1 = jnp.where(ok, y1, y2)
             res = jnp.where(ok, res, res2)

@@ -44,7 +44,7 @@ RESULT_MESSAGES = {
 class SolverOptions(eqx.Module):
     """Numerical settings of the periodic solve (from ``pump.numerics`` by default)."""
 
-    steps: int = eqx.field(static=True, default=240)
+    steps: int = eqx.field(static=True, default=180)
     stage_newton: int = eqx.field(static=True, default=4)
     tol_bar: float = eqx.field(static=True, default=1e-4)
     max_iter: int = eqx.field(static=True, default=25)
@@ -52,6 +52,9 @@ class SolverOptions(eqx.Module):
     # sub-steps. 1e-4 (relative pressure) moves the orbit by < 0.01 bar against 960 steps at
     # 1e-6 and halves the pitch cost (benchmarks/steady_state.py measures it).
     stage_tol: float = eqx.field(static=True, default=1e-4)
+    # Corrections a step adds (same factorisations, blended in smoothly) when its last one is
+    # above stage_tol / 4, before a step still above stage_tol is redone in sub-steps.
+    stage_extra: int = eqx.field(static=True, default=4)
     warmup: int = eqx.field(static=True, default=3)
 
 
@@ -149,6 +152,7 @@ def pitch_map(
         make_node=hyd.node,
         tol=opts.stage_tol,
         sample_monodromy=sample_monodromy,
+        extra=opts.stage_extra,
     )
 
 

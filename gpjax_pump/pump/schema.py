@@ -725,8 +725,9 @@ FIELDS: tuple[FieldSpec, ...] = (
         ("numerics", "steps_per_pitch"),
         20,
         20000,
-        default=240,
-        doc="implicit integration steps over one tooth pitch in the periodic solve",
+        default=180,
+        doc="implicit integration steps over one tooth pitch in the periodic solve (best a "
+        "multiple of table_points / teeth, so that steps end on the tables' knots)",
     ),
     _f(
         "numerics.newton_tol_bar",

@@ -1,0 +1,83 @@
+"""The Radau IIA step's extra stage corrections, on y' = -k y^3 (closed form 1/sqrt(1 + 2 k t)).
+
+With the Jacobian frozen at the step's start, the simplified Newton iteration of a step over
+which the Jacobian falls by half (the fast component here) converges slowly: four corrections
+leave it above the tolerance, which in a pitch sends the step to sub-steps. Above the tolerance
+the extra corrections must be exactly the iterations a longer fixed count takes; below a
+quarter of it the step must be untouched; in between the two are blended, so that the step is
+a continuous function of its inputs (a hard switch would jump by a correction).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from gpjax_pump.hydraulics import integrate as ig
+
+K = np.array([20.0, 1.0])
+H = 0.02
+TOL = 1e-8
+EXTRA = 4
+Y0 = np.array([1.0, 1.0])
+
+
+def _rhs(_node, y):
+    return -jnp.asarray(K) * y**3
+
+
+@pytest.fixture(scope="module")
+def step():
+    nodes = jnp.zeros(4)  # the right-hand side is autonomous
+
+    def one(newton, extra, h):
+        y, _, _, res = ig.radau_step(_rhs, nodes, jnp.asarray(Y0), h, newton, extra, TOL)
+        return y, res
+
+    jitted = jax.jit(one, static_argnums=(0, 1))
+
+    def run(newton, extra, h=H):
+        y, res = jitted(newton, extra, h)
+        return np.asarray(y), float(res)
+
+    return run
+
+
+def test_four_corrections_miss_the_tolerance(step):
+    _, res = step(4, 0)
+    assert res >= TOL  # else the extra corrections below would test nothing
+
+
+def test_above_the_tolerance_the_extra_corrections_are_the_longer_fixed_count(step):
+    y_extra, res_extra = step(4, EXTRA)
+    y_fixed, res_fixed = step(4 + EXTRA, 0)
+    np.testing.assert_array_equal(y_extra, y_fixed)
+    assert res_extra == res_fixed < TOL
+
+
+def test_converged_step_matches_the_closed_form(step):
+    y, _ = step(4, EXTRA)
+    exact = 1.0 / np.sqrt(1.0 + 2.0 * K * H)
+    np.testing.assert_allclose(y, exact, rtol=2e-5)
+
+
+def test_a_step_converged_well_below_the_tolerance_is_untouched(step):
+    h = 1e-3  # the Jacobian barely changes over the step: four corrections converge
+    y4, res4 = step(4, 0, h)
+    assert res4 < TOL / 4
+    y_extra, res_extra = step(4, EXTRA, h)
+    np.testing.assert_array_equal(y_extra, y4)
+    assert res_extra == res4
+
+
+def test_the_blend_is_continuous_across_the_tolerance(step):
+    """Over step sizes whose four-correction residual rises from below TOL / 4 to above TOL,
+    the step's distance from the longer fixed count, (1 - w) (y_4 - y_8), moves in small
+    increments: no jump anywhere, where a hard switch would jump by all of it at once."""
+    hs = np.linspace(0.003, 0.005, 401)
+    res4 = np.array([step(4, 0, h)[1] for h in hs])
+    assert res4[0] < TOL / 4 and res4[-1] > TOL  # the grid spans the blend
+    d = np.array([step(4, EXTRA, h)[0] - step(4 + EXTRA, 0, h)[0] for h in hs])
+    jump = np.abs(np.diff(d, axis=0)).max()
+    assert np.abs(d[0]).max() > 0.0 and np.abs(d[-1]).max() == 0.0
+    assert jump < 0.05 * np.abs(d).max()
