@@ -81,3 +81,8 @@ def test_the_blend_is_continuous_across_the_tolerance(step):
     jump = np.abs(np.diff(d, axis=0)).max()
     assert np.abs(d[0]).max() > 0.0 and np.abs(d[-1]).max() == 0.0
     assert jump < 0.05 * np.abs(d).max()
+
+
+def test_extra_corrections_without_a_tolerance_are_refused():
+    with pytest.raises(ValueError, match="tolerance"):
+        ig.radau_step(_rhs, jnp.zeros(4), jnp.asarray(Y0), H, 4, EXTRA, 0.0)

@@ -45,6 +45,7 @@ import numpy as np
 
 from . import involute
 from .rack import TIP, ToothProfile
+from .smooth import smoothstep
 
 Array = jax.Array
 
@@ -283,12 +284,6 @@ def crossing(X, level, rising: bool):
     f = s[i] / jnp.where(jnp.abs(den) > 1e-300, den, 1.0)
     t = jnp.where(any_hit, i + jnp.clip(f, 0.0, 1.0), X.shape[0] - 1.0)
     return t, any_hit
-
-
-def smoothstep(x):
-    """C1 step from 0 (x <= -1) to 1 (x >= 1)."""
-    u = jnp.clip(0.5 * (x + 1.0), 0.0, 1.0)
-    return u * u * (3.0 - 2.0 * u)
 
 
 class PairSample(eqx.Module):

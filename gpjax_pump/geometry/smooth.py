@@ -1,4 +1,4 @@
-"""C1 versions of max, min and max(x, 0), exact outside a band of width e.
+"""C1 versions of max, min and max(x, 0), exact outside a band of width e, and a C1 step.
 
 The geometry has corners (an opening starts, a window's edge is reached); the ODE should not
 see them, but a smoothing that is never exactly zero would leave every closed opening slightly
@@ -6,6 +6,12 @@ open. These blend with a quadratic inside |x - y| < e and equal the plain functi
 """
 
 import jax.numpy as jnp
+
+
+def smoothstep(x):
+    """C1 step from 0 (x <= -1) to 1 (x >= 1)."""
+    u = jnp.clip(0.5 * (x + 1.0), 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u)
 
 
 def relu(x, e):

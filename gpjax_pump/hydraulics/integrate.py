@@ -26,6 +26,8 @@ import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
 
+from ..geometry.smooth import smoothstep
+
 _S6 = np.sqrt(6.0)
 RADAU_A = np.array(
     [
@@ -108,6 +110,10 @@ def radau_step(f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0):
     rises to ``tol`` (fully taken above it), before its caller falls back to sub-steps; the
     steps that converge in ``newton`` skip them (a while loop).
     """
+    if extra > 0 and not tol > 0.0:
+        raise ValueError(
+            f"radau_step: extra={extra} corrections need a tolerance tol > 0, got {tol}"
+        )
     n = y.shape[0]
     a = jnp.asarray(RADAU_A)
     node = [jax.tree_util.tree_map(lambda x, i=i: x[i], nodes) for i in range(4)]
@@ -134,8 +140,7 @@ def radau_step(f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0):
         # to the tolerance. Steps below that take exactly ``newton`` and skip the loop.
         lo = BLEND_FROM * tol
         x = (jnp.log(jnp.maximum(res, 1e-300)) - np.log(lo)) / (np.log(tol) - np.log(lo))
-        x = jnp.clip(x, 0.0, 1.0)
-        w = jnp.where(jnp.isfinite(res), x * x * (3.0 - 2.0 * x), 1.0)
+        w = jnp.where(jnp.isfinite(res), smoothstep(2.0 * x - 1.0), 1.0)
 
         def more(c):
             _, _, k = c

@@ -317,8 +317,7 @@ class Hydraulics(eqx.Module):
         hb = opening(c("throat_b")) * c("conn_b")
         if self.flank_formulation == 1:
             # Eq. 88 below h_flank,min, the orifice above: blended over +-10 % of h_flank,min.
-            s = jnp.clip((hb - 0.9 * self.flank_h_min) / (0.2 * self.flank_h_min), 0.0, 1.0)
-            s = s * s * (3.0 - 2.0 * s)
+            s = smooth.smoothstep((hb - self.flank_h_min) / (0.1 * self.flank_h_min))
             r_eq = jnp.maximum(c("flank_radius"), 1e-5)
             curved = 0.05 * w * hb**2.5 / jnp.sqrt(r_eq) * (1.0 - s)
         else:
