@@ -284,7 +284,7 @@ def _connects(length, l_end):
     port or lie under the housing. The passage fades out between l_end and 1.25 l_end, l_end
     being where the throat stops bounding the chambers.
     """
-    return gp.smoothstep((1.125 * l_end - length) / (0.125 * l_end))
+    return smooth.smoothstep((1.125 * l_end - length) / (0.125 * l_end))
 
 
 def _far_pair(corner) -> gp.PairSample:

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from . import smooth
-from .gearpair import smoothstep
+from .smooth import smoothstep
 
 Array = jax.Array
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..pump.model import Pump, anonymous
 from . import chambers as ch
-from .gearpair import smoothstep
+from .smooth import smoothstep
 
 Array = jax.Array
 
