@@ -212,14 +212,17 @@ class OilAtTemperature(eqx.Module):
         w = oil.vapour_floor
         x = (p + u.P_ATM) / w
         sp = jax.nn.softplus(x)
-        p_air = w * sp
+        log_sp = jnp.log(sp)
         # d ln(p_air)/dp = sigmoid(x) / p_air: written so that it stays finite (-> 1/w) where
         # both factors underflow far below vacuum.
-        dlog_pair_dp = jnp.exp(jax.nn.log_sigmoid(x) - jnp.log(w) - jnp.log(sp))
+        dlog_pair_dp = jnp.exp(jax.nn.log_sigmoid(x) - jnp.log(w) - log_sp)
         kp = oil.bulk_modulus_pressure_slope
         a = oil.air_content
-        v_liq = (1.0 - a) * (1.0 + kp * p / self.k0) ** (-1.0 / kp)
-        v_air = a * (u.P_ATM / p_air) ** (1.0 / oil.polytropic_index)
+        # The powers as exp(y log x), sharing log(p_air / w) with the line above: XLA's CPU
+        # pow costs about twice that, and the chamber equations evaluate these ~100 times per
+        # right-hand side (equal to the powers to 3e-14 relative from -1.5 to 500 bar).
+        v_liq = (1.0 - a) * jnp.exp((-1.0 / kp) * jnp.log(1.0 + kp * p / self.k0))
+        v_air = a * jnp.exp((-1.0 / oil.polytropic_index) * (log_sp + jnp.log(w / u.P_ATM)))
         k_liq = self.k0 + kp * p
         return dlog_pair_dp, v_liq, v_air, k_liq
 

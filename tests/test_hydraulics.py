@@ -79,6 +79,36 @@ def test_each_chamber_balances_over_the_period(model, nominal):
     assert np.median(err) < 1e-3 * scale
 
 
+@pytest.mark.parametrize("z", [9, 12])
+def test_flow_bookkeeping_follows_the_connection_layout(z):
+    """The right-hand side builds each path's end pressures from slices of the state, once
+    per distinct pair of volumes, and sums the flows into the volumes with slices too. Both
+    must be what the layout of ``_connections`` (from, to) says: here against gathers of the
+    same pressures and against the incidence matrix built from that layout."""
+    rng = np.random.default_rng(z)
+    p = jnp.asarray(rng.normal(size=2 * z + 2))
+    p_s, p_d = jnp.asarray(rng.normal()), jnp.asarray(rng.normal())
+    ext = np.concatenate([np.asarray(p), [float(p_s), float(p_d)]])
+    src, dst = hm._pair_pressures(p, p_s, p_d, z)
+    n_cv = 2 * z + 2
+    pairs_of = (hm._ORIFICE_PAIRS, hm._LAMINAR_PAIRS)
+    for groups, pairs in zip(hm._connections(z), pairs_of, strict=True):
+        _, a, b = hm._layout(groups)
+        np.testing.assert_array_equal(np.asarray(hm._per_path(src, z, pairs)), ext[a])
+        np.testing.assert_array_equal(np.asarray(hm._per_path(dst, z, pairs)), ext[b])
+    layouts = [hm._layout(g) for g in hm._connections(z)]
+    flows = [rng.normal(size=len(a)) for _, a, _ in layouts]
+    expected = np.zeros(n_cv)
+    for (_, a, b), m in zip(layouts, flows, strict=True):
+        for k in range(len(a)):
+            if a[k] < n_cv:
+                expected[a[k]] -= m[k]
+            if b[k] < n_cv:
+                expected[b[k]] += m[k]
+    net = np.asarray(hm._net_inflow(jnp.asarray(flows[0]), jnp.asarray(flows[1]), z))
+    np.testing.assert_allclose(net, expected, rtol=0, atol=1e-12)
+
+
 # --- the zero-leakage limit against kinematics ------------------------------------------------
 
 

@@ -193,6 +193,95 @@ def _connections(z: int):
     return orifice, laminar
 
 
+# The distinct (from, to) pairs of control volumes that the connections join: several paths
+# share a pair (radial and groove flows, tip and lateral leakage, the flank orifice and its
+# curved-flank law), and the oil's laws at a pair's mean pressure are the right-hand side's
+# most expensive part, so they are evaluated once per pair (99 for z = 12, of 207 paths). Each
+# path group of :func:`_connections` names its pair group here; ``tests/test_hydraulics.py``
+# checks that the pairs built from slices below are those the layout names.
+_PAIR_SIZES = {
+    "delivery_chamber": 2,  # x z: delivery volume -> each chamber
+    "suction_chamber": 2,  # x z: suction volume -> each chamber
+    "throat": 1,  # x z: V_2,i -> V_1,i
+    "flank": 1,  # x z: V_2,i-1 -> V_1,i
+    "suction_port": 0,  # one: external suction -> suction volume
+    "delivery_port": 0,
+    "tip": 2,  # x z: chamber i+1 -> chamber i, both gears
+    "suction_delivery": 0,
+}
+_ORIFICE_PAIRS = (
+    "delivery_chamber",  # radial_d
+    "suction_chamber",  # radial_s
+    "delivery_chamber",  # groove_d
+    "suction_chamber",  # groove_s
+    "throat",  # chamber_chamber
+    "flank",  # flank
+    "suction_port",
+    "delivery_port",
+)
+_LAMINAR_PAIRS = ("tip", "tip", "suction_chamber", "suction_delivery", "flank")
+
+
+def _pair_slices(z: int):
+    out, k = {}, 0
+    for name, per_tooth in _PAIR_SIZES.items():
+        n = per_tooth * z if per_tooth else 1
+        out[name] = (k, k + n)
+        k += n
+    return out
+
+
+def _pair_pressures(p, p_suction, p_delivery, z: int):
+    """(from, to) pressures of every distinct pair, in the order of ``_PAIR_SIZES``, built
+    from slices of the state (gathers cost more than the arithmetic here)."""
+    g1, g2 = p[:z], p[z : 2 * z]
+    chambers = p[: 2 * z]
+    ps, pd = p[2 * z], p[2 * z + 1]
+    src = jnp.concatenate(
+        [
+            jnp.broadcast_to(pd, (2 * z,)),
+            jnp.broadcast_to(ps, (2 * z,)),
+            g2,
+            jnp.roll(g2, 1),
+            jnp.stack([p_suction, p_delivery]),
+            jnp.roll(g1, -1),
+            jnp.roll(g2, -1),
+            ps[None],
+        ]
+    )
+    dst = jnp.concatenate([chambers, chambers, g1, g1, jnp.stack([ps, pd]), chambers, pd[None]])
+    return src, dst
+
+
+def _per_path(x, z: int, pairs):
+    """A per-pair array spread over the paths of the groups whose pairs are ``pairs``."""
+    sl = _pair_slices(z)
+    return jnp.concatenate([x[sl[name][0] : sl[name][1]] for name in pairs])
+
+
+def _net_inflow(m_o, m_l, z: int):
+    """Net mass inflow of every control volume from the path flows (each from its source to
+    its destination, in the layout of :func:`_connections`): the incidence matrix's product,
+    written with slices (a dense matrix product is most of the Jacobian's cost)."""
+    n2 = 2 * z
+    radial_d, radial_s = m_o[:n2], m_o[n2 : 2 * n2]
+    groove_d, groove_s = m_o[2 * n2 : 3 * n2], m_o[3 * n2 : 4 * n2]
+    k = 4 * n2
+    throat, flank = m_o[k : k + z], m_o[k + z : k + 2 * z]
+    port_s, port_d = m_o[k + 2 * z], m_o[k + 2 * z + 1]
+    tip, lateral, drain = m_l[:n2], m_l[n2 : 2 * n2], m_l[2 * n2 : 3 * n2]
+    sd, flank_curved = m_l[3 * n2], m_l[3 * n2 + 1 : 3 * n2 + 1 + z]
+    ahead = tip + lateral  # chamber i+1 -> chamber i of the same gear
+    a1, a2 = ahead[:z], ahead[z:]
+    across = flank + flank_curved  # V_2,i-1 -> V_1,i
+    gear_1 = throat + across + a1 - jnp.roll(a1, 1)
+    gear_2 = -throat - jnp.roll(across, -1) + a2 - jnp.roll(a2, 1)
+    chambers = radial_d + radial_s + groove_d + groove_s + drain + jnp.concatenate([gear_1, gear_2])
+    suction = port_s - jnp.sum(radial_s) - jnp.sum(groove_s) - jnp.sum(drain) - sd
+    delivery = port_d - jnp.sum(radial_d) - jnp.sum(groove_d) + sd
+    return jnp.concatenate([chambers, jnp.stack([suction, delivery])])
+
+
 def _layout(groups):
     slices, src, dst = {}, [], []
     k = 0
@@ -202,17 +291,6 @@ def _layout(groups):
         src.append(a)
         dst.append(b)
     return slices, np.concatenate(src), np.concatenate(dst)
-
-
-def _incidence(src, dst, n_cv):
-    """(n_cv, n_conn) matrix turning connection flows (from src to dst) into net inflows."""
-    b = np.zeros((n_cv, src.shape[0]))
-    for k, (a, c) in enumerate(zip(src, dst, strict=True)):
-        if a < n_cv:
-            b[a, k] -= 1.0
-        if c < n_cv:
-            b[c, k] += 1.0
-    return b
 
 
 class Node(eqx.Module):
@@ -375,21 +453,20 @@ class Hydraulics(eqx.Module):
     def _mass_flows(self, nd: Node, p, op: OperatingPoint, fluid):
         """(orifice flows, laminar flows) in kg/s, each from its source to its destination."""
         z = self.teeth
-        o_sl, o_src, o_dst = _layout(_connections(z)[0])
-        l_sl, l_src, l_dst = _layout(_connections(z)[1])
-        pe = jnp.concatenate([p, jnp.stack([op.p_suction, op.p_delivery])])
-        pa = jnp.concatenate([pe[o_src], pe[l_src]])
-        pb = jnp.concatenate([pe[o_dst], pe[l_dst]])
+        pa, pb = _pair_pressures(p, op.p_suction, op.p_delivery, z)
         pm = 0.5 * (pa + pb)
+        dp = pa - pb
         rho = fluid.density(pm)
         mu = fluid.dynamic_viscosity(pm)
-        no = o_src.shape[0]
-        dp = pa - pb
-        rho_o, mu_o = rho[:no], mu[:no]
-        a = 2.0 * nd.dh * jnp.sqrt(2.0 / rho_o) * rho_o / (mu_o * self.lambda_crit)
-        m_o = law.orifice_core(nd.area, a, dp[:no], rho_o, self.cq_max)
-        rho_l, mu_l = rho[no:], mu[no:]
-        m_l = rho_l * (nd.conductance * dp[no:] / mu_l - op.speed * nd.couette)
+        # sqrt(2 / rho) rho / mu of the orifice law's laminar coefficient, once per pair.
+        lam = jnp.sqrt(2.0 / rho) * rho / mu
+        a = 2.0 * nd.dh * _per_path(lam, z, _ORIFICE_PAIRS) / self.lambda_crit
+        rho_o = _per_path(rho, z, _ORIFICE_PAIRS)
+        m_o = law.orifice_core(nd.area, a, _per_path(dp, z, _ORIFICE_PAIRS), rho_o, self.cq_max)
+        rho_l = _per_path(rho, z, _LAMINAR_PAIRS)
+        mu_l = _per_path(mu, z, _LAMINAR_PAIRS)
+        dp_l = _per_path(dp, z, _LAMINAR_PAIRS)
+        m_l = rho_l * (nd.conductance * dp_l / mu_l - op.speed * nd.couette)
         return m_o, m_l
 
     def rhs_node(self, nd: Node, p_bar, op: OperatingPoint, fluid=None):
@@ -398,7 +475,7 @@ class Hydraulics(eqx.Module):
         z = self.teeth
         p = p_bar * u.BAR
         m_o, m_l = self._mass_flows(nd, p, op, fluid)
-        net = _INC[z][0] @ m_o + _INC[z][1] @ m_l
+        net = _net_inflow(m_o, m_l, z)
         rho, k = fluid.density_and_bulk_modulus(p)
         return k / (rho * nd.volume) * (net / op.speed - rho * nd.dvolume) / u.BAR
 
@@ -426,23 +503,8 @@ class Hydraulics(eqx.Module):
         for k, (a, b) in l_sl.items():
             out[k] = m_l[a:b]
         out["flank"] = out["flank"] + out.pop("flank_curved")
-        out["net"] = _INC[z][0] @ m_o + _INC[z][1] @ m_l
+        out["net"] = _net_inflow(m_o, m_l, z)
         return out
-
-
-class _Incidence(dict):
-    """Incidence matrices per tooth count, built on first use (static numpy constants)."""
-
-    def __missing__(self, z):
-        o_sl, o_src, o_dst = _layout(_connections(z)[0])
-        l_sl, l_src, l_dst = _layout(_connections(z)[1])
-        n = 2 * z + 2
-        # numpy, not jax: a cache filled while tracing must not hold traced values.
-        self[z] = (_incidence(o_src, o_dst, n), _incidence(l_src, l_dst, n))
-        return self[z]
-
-
-_INC = _Incidence()
 
 
 def _per_orifice(pump: Pump, field: str):
