@@ -20,6 +20,15 @@ for them cost more than they gained: the coupled steady state of ref-8.2cc at th
 points took 1.35 / 1.27 / 1.61 s with two threads and 0.96 / 0.93 / 1.12 s with one (this
 machine, one process each, the same answers to the last bit). numpy's own BLAS is a different
 library and is left alone.
+
+And it gives JAX one CPU device per core this process may run on (``jax_num_cpu_devices``;
+``GPJAX_PUMP_CPU_DEVICES=N`` chooses N), unless ``XLA_FLAGS`` already forces a host device
+count or ``JAX_NUM_CPU_DEVICES`` is set. One solve runs on one device, single-threaded (the
+flags above), so a map sharded over the devices (:func:`gpjax_pump.sweep.sweep`) runs its
+points on every core: the 12-point map of the sweep benchmark's grid took 4.0 s on two
+devices against 8.3 s on one (this 2-core machine, one process each). Arrays and single
+solves stay on the first device, as before. Like the flags, it only takes effect if nothing
+ran on JAX before this import.
 """
 
 import ctypes
@@ -66,3 +75,42 @@ def _limit_lapack_threads() -> int | None:
 
 
 LAPACK_THREADS = _limit_lapack_threads()
+
+
+_CPU_DEVICES = "GPJAX_PUMP_CPU_DEVICES"
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _set_cpu_devices() -> int | None:
+    """One JAX CPU device per usable core (or ``GPJAX_PUMP_CPU_DEVICES``); returns the count
+    set, or None where it was left alone (the user chose, or JAX had already started)."""
+    if "--xla_force_host_platform_device_count" in os.environ.get("XLA_FLAGS", ""):
+        return None
+    if "JAX_NUM_CPU_DEVICES" in os.environ and _CPU_DEVICES not in os.environ:
+        return None
+    raw = os.environ.get(_CPU_DEVICES, "").strip()
+    if raw:
+        try:
+            n = int(raw)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise ValueError(
+                f"{_CPU_DEVICES} = {raw!r}; allowed: a whole number of CPU devices >= 1"
+            )
+    else:
+        n = _usable_cores()
+    try:
+        jax.config.update("jax_num_cpu_devices", n)
+    except RuntimeError:  # JAX already started its backends: it keeps its devices
+        return None
+    return n
+
+
+CPU_DEVICES = _set_cpu_devices()

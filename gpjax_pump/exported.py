@@ -7,10 +7,11 @@ solved. :func:`cached_call` exports the function once (``jax.export``: the lower
 serialised) under a key that covers everything the program depends on, and a later process
 deserialises it instead of tracing, so only the cached executable has to be loaded.
 
-The key hashes the structure and static fields of the arguments, every array's shape and
-dtype, the source of the whole package and the jax version and backend; any change gives a new
-entry. It is a cache only: an entry that cannot be read is rebuilt, a failure to write is
-ignored, and arguments inside a transformation (tracers) bypass it.
+The key hashes the structure and static fields of the arguments, every array's shape, dtype
+and sharding (a program sharded over several devices is exported with its shardings), the
+source of the whole package and the jax version and backend; any change gives a new entry. It
+is a cache only: an entry that cannot be read is rebuilt, a failure to write is ignored, and
+arguments inside a transformation (tracers) bypass it.
 """
 
 from __future__ import annotations
@@ -69,11 +70,27 @@ def _key(name, leaves, treedef, static) -> str:
     h.update(str(treedef).encode())
     h.update(eqx.tree_pformat(static, short_arrays=True).encode())
     for x in leaves:
-        h.update(f"{x.dtype}{x.shape};".encode())
+        h.update(f"{x.dtype}{x.shape}{_sharding_tag(x)};".encode())
     h.update(_source_digest())
     backend = jax.default_backend()
     h.update(f"jax {jax.__version__} {backend} gpjax_pump {__version__}".encode())
     return h.hexdigest()
+
+
+def _sharding(x):
+    """A leaf's sharding where it spans several devices (a sharded program's argument), else
+    None: a single-device program is exported without one and runs on whichever device its
+    arguments are on."""
+    s = getattr(x, "sharding", None)
+    return s if s is not None and len(s.device_set) > 1 else None
+
+
+def _sharding_tag(x) -> str:
+    s = _sharding(x)
+    if s is None:
+        return ""
+    spec = getattr(s, "spec", None)
+    return f"@{len(s.device_set)}:{spec}"
 
 
 _MEMO: dict[str, object] = {}
@@ -121,7 +138,7 @@ def cached_call(fn, name: str, args, folder: str | os.PathLike | None):
             loaded = True
         except Exception:  # absent, truncated or from another version: export it here
             exp = jax.export.export(jax.jit(flat))(
-                *[jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves]
+                *[jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=_sharding(x)) for x in leaves]
             )
             out_tree = traced["tree"]
             _store(path, exp, out_tree)

@@ -262,11 +262,14 @@ class _Sharder:
             self.replicated = NamedSharding(self.mesh, PartitionSpec())
 
     def solve(self, model, op):
+        mode = self.batch_mode
         if not self.multi:
-            mode = self.batch_mode
             args = (model, op, mode)
             return cached_call(_solve_on_one_device, f"sweep-{mode}", args, self.programs)[0]
-        return _sharded_solve(model, op, self.mesh, self.batch_mode)
+        if jax.process_count() > 1:  # every process must trace the same program itself
+            return _sharded_solve(model, op, self.mesh, mode)
+        args = (model, op, self.mesh, mode)
+        return cached_call(_sharded_solve, f"sweep-sharded-{mode}", args, self.programs)[0]
 
     def model(self, model):
         if not self.multi:
@@ -425,6 +428,12 @@ def sweep(
     build_seconds = time.perf_counter() - t0
     placed = sharder.model(model)
 
+    # Each device gets the chunk's points dealt round-robin (device k: points k, k + n, ...),
+    # not a contiguous block: the grid runs speed outermost, and a point's cost depends on
+    # where it lies (5-8 coupling iterations, sub-steps where a chamber cavitates), so every
+    # device gets a share of each part of the grid and none waits long for another.
+    deal = np.arange(size).reshape(-1, sharder.n).T.ravel()
+    undeal = np.argsort(deal)
     advance, close = _progress_reporter(progress, n, n_chunks)
     rows: list[dict] = []
     chunk_seconds = []
@@ -437,11 +446,13 @@ def sweep(
             if real < size:  # repeat a point so the shape, and the compiled solve, stay the same
                 part = np.concatenate([part, np.repeat(part[-1:], size - real, axis=0)])
             suction = np.full(size, float(p_suction_bar))  # every field batched, for sharding
-            op = sim.operating_point(part[:, 0], part[:, 1], suction, part[:, 2])
+            dealt = part[deal]
+            op = sim.operating_point(dealt[:, 0], dealt[:, 1], suction, dealt[:, 2])
             res = sharder.solve(placed, sharder.op(op))
             host = sharder.gather(res)
             for i in range(real):
-                one = jax.tree_util.tree_map(lambda x, i=i: x[i] if np.ndim(x) else x, host)
+                j = int(undeal[i])
+                one = jax.tree_util.tree_map(lambda x, j=j: x[j] if np.ndim(x) else x, host)
                 row = {
                     "speed_rpm": float(part[i, 0]),
                     "p_suction_bar": float(p_suction_bar),

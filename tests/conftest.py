@@ -1,8 +1,16 @@
 """Shared test set-up: float64 on, and the two reference pumps loaded once per session."""
 
+import os
+
 import pytest
 
-import gpjax_pump  # noqa: F401  (importing the package enables float64 in JAX)
+# One CPU device in the test process and the processes it starts (the library's default is one
+# per core, which the map would shard over): every test then shares the single-device
+# programs of the persistent cache. The sharded map has its own test with two forced devices
+# (tests/test_sweep.py), the default count its own in tests/test_config.py.
+os.environ.setdefault("GPJAX_PUMP_CPU_DEVICES", "1")
+
+import gpjax_pump  # noqa: E402, F401  (importing the package enables float64 in JAX)
 from gpjax_pump._cache import cache_dir, enable_compilation_cache
 from gpjax_pump.pump.loader import load_pump
 

@@ -194,10 +194,11 @@ def test_chunks_pad_to_one_shape_and_drop_the_padding(pump, model, swept):
 
 _TWO_DEVICES = textwrap.dedent(
     """
-    import json, pickle, sys
+    import json, pathlib, pickle, sys
     import jax
     import gpjax_pump
     from gpjax_pump._cache import cache_dir, enable_compilation_cache
+    from gpjax_pump import exported
     from gpjax_pump.sweep import sweep
 
     enable_compilation_cache(cache_dir().parent / "jax-tests")
@@ -206,23 +207,37 @@ _TWO_DEVICES = textwrap.dedent(
     with open(sys.argv[1], "rb") as fh:  # the parent's tables: no second geometry build
         geometry = pickle.load(fh)
     model = gpjax_pump.simulate.build_model(pump, geometry=geometry)
-    two = sweep(pump, json.loads(sys.argv[2]), 100.0, 40.0, model=model, progress=False)
-    print(json.dumps({"two": two.rows, "devices": two.devices, "chunk": two.chunk_size}))
+    speeds, programs = json.loads(sys.argv[2]), sys.argv[3]
+    two = sweep(pump, speeds, 100.0, 40.0, model=model, progress=False, programs=programs)
+    # What a second CLI run does: the sharded program from its exported file, not traced.
+    exported._MEMO.clear()
+    again = sweep(pump, speeds, 100.0, 40.0, model=model, progress=False, programs=programs)
+    files = sorted(p.name.rsplit("-", 1)[0] for p in pathlib.Path(programs).iterdir())
+    print(json.dumps({"two": two.rows, "again": again.rows, "devices": two.devices,
+                      "chunk": two.chunk_size, "exported": files}))
     """
 )
 
 
 def test_two_devices_give_the_same_table(tmp_path, model, swept):
     """The sharded sweep in a process with two forced CPU devices against this process's
-    unsharded one. Three points (the first repeated): one chunk padded to four, split two and
-    two, so the padding is sharded too."""
+    unsharded one. Three points (the first repeated): one chunk padded to four, dealt two and
+    two, so the padding is sharded too. The sharded program is exported as the CLI keeps it,
+    and the same sweep from the exported file gives the same table."""
     tables = tmp_path / "geometry.pkl"
     tables.write_bytes(pickle.dumps(model.geometry))
     speeds = SPEEDS + SPEEDS[:1]
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
     env["JAX_PLATFORMS"] = "cpu"
     proc = subprocess.run(
-        [sys.executable, "-c", _TWO_DEVICES, str(tables), json.dumps(speeds)],
+        [
+            sys.executable,
+            "-c",
+            _TWO_DEVICES,
+            str(tables),
+            json.dumps(speeds),
+            str(tmp_path / "programs"),
+        ],
         env=env,
         cwd=tmp_path,
         capture_output=True,
@@ -233,9 +248,11 @@ def test_two_devices_give_the_same_table(tmp_path, model, swept):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["devices"] == 2 and out["chunk"] == 4
     assert len(out["two"]) == 3
-    for a, b in zip(out["two"], swept.rows + swept.rows[:1], strict=True):
+    assert out["exported"] == ["sweep-sharded-map"]
+    for a, b, c in zip(out["two"], out["again"], swept.rows + swept.rows[:1], strict=True):
         assert a["converged"] is True
-        _assert_rows_close(a, b)
+        _assert_rows_close(a, c)
+        _assert_rows_close(b, a, rtol=0.0)
 
 
 # --- the command and its figures --------------------------------------------------------------
