@@ -59,7 +59,8 @@ def main(argv=None):
     alpha = 2.0 * np.pi / hyd.teeth
     s0 = st.initial_guess(hyd, op)
     f = st.log_rhs(hyd, op)
-    nodes, hs = ig.step_nodes(hyd.node, 0.0, alpha, opts.steps)
+    method = ig.method(opts.stages)
+    nodes, hs = ig.step_nodes(hyd.node, 0.0, alpha, opts.steps, method)
     k = len(ig.GRADING) + 3  # a uniform step
     node, h = _pick(nodes, k), float(hs[k])
 
@@ -70,7 +71,7 @@ def main(argv=None):
         return jax.lax.scan(lambda c, _: (f(_pick(nd, 0), c * (1.0 + 1e-9)), None), s, None, 100)
 
     def step_and_sensitivity(nd, s):
-        y, fac, Jy, _ = ig.radau_step(f, nd, s, h, opts.stage_newton)
+        y, fac, Jy, _ = ig.radau_step(f, nd, s, h, opts.stage_newton, method=method)
         return y, ig.step_sensitivity(fac, Jy, h, y)
 
     ms = {}
@@ -78,9 +79,9 @@ def main(argv=None):
         ("f", jax.jit(lambda nd, s: f(_pick(nd, 0), s)), (node, s0), 5),
         ("f_in_scan", jax.jit(lambda nd, s: scan100(nd, s)[0]), (node, s0), 5),
         ("jacobian_jacfwd", jac, (node, s0), 5),
-        ("lu_factors", jax.jit(lambda J: ig.Factors(J, h).cplx), (J,), 5),
-        ("radau_step", jax.jit(lambda nd, s: ig.radau_step(f, nd, s, h, opts.stage_newton)[0]),
-         (node, s0), 5),
+        ("lu_factors", jax.jit(lambda J: ig.Factors(J, h, method).cplx), (J,), 5),
+        ("radau_step", jax.jit(lambda nd, s: ig.radau_step(
+            f, nd, s, h, opts.stage_newton, method=method)[0]), (node, s0), 5),
         ("radau_step_with_sensitivity", jax.jit(step_and_sensitivity), (node, s0), 5),
         ("pitch", jax.jit(lambda s: st.pitch_map(hyd, op, s, opts, False)[0]), (s0,), 3),
         ("pitch_with_monodromy", jax.jit(lambda s: st.pitch_map(hyd, op, s, opts, True)[:2]),

@@ -25,19 +25,22 @@ from gpjax_pump.hydraulics import integrate as ig
 
 n, B = 26, 16
 
-def run(k):  # a stiff, mildly nonlinear chain of 26 states, with its monodromy
+def run(k, method):  # a stiff, mildly nonlinear chain of 26 states, with its monodromy
     A = -jnp.diag(jnp.linspace(1.0, 1e4, n) * k) + 10.0 * (jnp.eye(n, k=1) + jnp.eye(n, k=-1))
     f = lambda t, y: A @ y - 1e-3 * y**3 + jnp.sin(t)
-    nodes = ig.step_nodes(lambda t: t, 0.0, 0.01, 40)
+    nodes = ig.step_nodes(lambda t: t, 0.0, 0.01, 40, method)
     y, M, _, _ = ig.integrate(f, nodes, jnp.ones(n), 0.01, 40, 4, True, False,
-                              make_node=lambda t: t, tol=1e-6, extra=6)
+                              make_node=lambda t: t, tol=1e-6, extra=6, method=method)
     return jnp.concatenate([y[:, None], M], axis=1)
 
 ks = jnp.linspace(1.0, 2.0, B)
-batched = jax.jit(jax.vmap(run))(ks)
-one = jax.jit(run)
-single = jnp.stack([one(k) for k in ks])
-print(float(jnp.max(jnp.abs(batched - single)) / jnp.max(jnp.abs(single))))
+worst = 0.0
+for method in (ig.RADAU2, ig.RADAU3):
+    batched = jax.jit(jax.vmap(lambda k: run(k, method)))(ks)
+    one = jax.jit(lambda k: run(k, method))
+    single = jnp.stack([one(k) for k in ks])
+    worst = max(worst, float(jnp.max(jnp.abs(batched - single)) / jnp.max(jnp.abs(single))))
+print(worst)
 """
 
 

@@ -1,4 +1,5 @@
-"""The Radau IIA step's extra stage corrections, on y' = -k y^3 (closed form 1/sqrt(1 + 2 k t)).
+"""The Radau IIA steps (two and three stages) on y' = -k y^3 (closed form 1/sqrt(1 + 2 k t)):
+their orders of convergence, and their extra stage corrections.
 
 With the Jacobian frozen at the step's start, the simplified Newton iteration of a step over
 which the Jacobian falls by half (the fast component here) converges slowly: four corrections
@@ -16,7 +17,7 @@ import pytest
 from gpjax_pump.hydraulics import integrate as ig
 
 K = np.array([20.0, 1.0])
-H = 0.02
+H = 0.018
 TOL = 1e-8
 EXTRA = 4
 Y0 = np.array([1.0, 1.0])
@@ -26,12 +27,13 @@ def _rhs(_node, y):
     return -jnp.asarray(K) * y**3
 
 
-@pytest.fixture(scope="module")
-def step():
-    nodes = jnp.zeros(4)  # the right-hand side is autonomous
+@pytest.fixture(scope="module", params=[3, 2], ids=["3 stages", "2 stages"])
+def step(request):
+    method = ig.method(request.param)
+    nodes = jnp.zeros(method.stages + 1)  # the right-hand side is autonomous
 
     def one(newton, extra, h):
-        y, _, _, res = ig.radau_step(_rhs, nodes, jnp.asarray(Y0), h, newton, extra, TOL)
+        y, _, _, res = ig.radau_step(_rhs, nodes, jnp.asarray(Y0), h, newton, extra, TOL, method)
         return y, res
 
     jitted = jax.jit(one, static_argnums=(0, 1))
@@ -40,6 +42,7 @@ def step():
         y, res = jitted(newton, extra, h)
         return np.asarray(y), float(res)
 
+    run.stages = method.stages
     return run
 
 
@@ -55,10 +58,36 @@ def test_above_the_tolerance_the_extra_corrections_are_the_longer_fixed_count(st
     assert res_extra == res_fixed < TOL
 
 
+@pytest.mark.parametrize("stages", [3, 2])
+def test_order_of_convergence_against_the_closed_form(stages):
+    """Over [0, 0.24] in N equal steps (stage iterations converged to rounding), the error at
+    the end against the closed form falls as h^(2s - 1): order 5 for three stages, 3 for two
+    (Hairer and Wanner, Solving ODEs II, IV.5)."""
+    method = ig.method(stages)
+    nodes = jnp.zeros(stages + 1)
+    t_end = 0.24
+    exact = 1.0 / np.sqrt(1.0 + 2.0 * K * t_end)
+
+    @jax.jit
+    def run(n):
+        h = t_end / n
+
+        def one(_, y):
+            return ig.radau_step(_rhs, nodes, y, h, 12, 0, 0.0, method)[0]
+
+        return jax.lax.fori_loop(0, n, one, jnp.asarray(Y0))
+
+    errors = [np.abs(np.asarray(run(n)) - exact).max() for n in (16, 32, 64)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - method.order) < 0.25), (errors, orders)
+
+
 def test_converged_step_matches_the_closed_form(step):
     y, _ = step(4, EXTRA)
     exact = 1.0 / np.sqrt(1.0 + 2.0 * K * H)
-    np.testing.assert_allclose(y, exact, rtol=2e-5)
+    # The step's local error is O(h^(2s)): 7e-6 for three stages here, 1.2e-3 for two.
+    bound = {3: 2e-5, 2: 2e-3}[step.stages]
+    np.testing.assert_allclose(y, exact, rtol=bound)
 
 
 def test_a_step_converged_well_below_the_tolerance_is_untouched(step):

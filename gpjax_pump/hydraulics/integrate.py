@@ -1,19 +1,26 @@
 """Stiff integration of the chamber equations over one tooth pitch, with its sensitivity.
 
 The periodic steady state needs the state after one pitch *and* its derivative with respect to
-the state at the start (the monodromy matrix) for Newton's method. We integrate with the
-three-stage Radau IIA method (order 5, L-stable: the trapped volumes make the system stiff, with
-time constants of microseconds against a pitch of milliseconds) on a fixed grid of steps over
-the pitch, solving each step's stage equations by simplified Newton with the Jacobian J at the
-step's start.
+the state at the start (the monodromy matrix) for Newton's method. We integrate with a Radau
+IIA method (L-stable: the trapped volumes make the system stiff, with time constants of
+microseconds against a pitch of milliseconds) on a fixed grid of steps over the pitch, solving
+each step's stage equations by simplified Newton with the Jacobian J at the step's start. Two
+methods (:class:`RadauIIA`): two stages, order 3, the library's default
+(``numerics.radau_stages``), and three stages, order 5.
 
-As in Hairer and Wanner's RADAU5, the 3n x 3n stage matrix I - h A (x) J is split by the
-eigenvectors of A, A = V D V^-1: it becomes one real and one complex n x n system
-(I - h d_k J), the third being the conjugate of the second. At convergence the step map's
-derivative is, with that same Jacobian,
-    dy_{n+1}/dy_n = I + [(I - h A (x) J)^{-1} (h c (x) J)]_3,
-which reuses the two factorisations; the product over the steps is the monodromy. (n x n
-solves are also far faster than one 3n x 3n solve with many right-hand sides in XLA on CPU.)
+As in Hairer and Wanner's RADAU5, the sn x sn stage matrix I - h A (x) J is split by the
+eigenvectors of A, A = V D V^-1: with three stages it becomes one real and one complex n x n
+system (I - h d_k J), the third being the conjugate of the second; with two stages, one complex
+system and its conjugate. At convergence the step map's derivative is, with that same Jacobian,
+    dy_{n+1}/dy_n = I + [(I - h A (x) J)^{-1} (h c (x) J)]_s,
+which reuses the factorisations; the product over the steps is the monodromy. (n x n solves
+are also far faster than one sn x sn solve with many right-hand sides in XLA on CPU.)
+
+Why two stages by default: a step's cost is its Jacobian, its factorisations and its stage
+corrections (s right-hand sides each), and at the grid the periodic solve needs (180 steps a
+pitch, set by the tables' knots and the ripple) the order-3 method's orbits are within 0.003
+bar of a 960-step reference, far inside the accuracy asked of them (B5, 0.1 bar), for about
+two thirds of the three-stage method's time.
 
 A fixed grid keeps the cost independent of the operating point and batches without waste
 under ``vmap``; its accuracy is checked against scipy's LSODA in the tests and the benchmark.
@@ -37,19 +44,50 @@ RADAU_A = np.array(
     ]
 )
 RADAU_C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
+RADAU2_A = np.array([[5 / 12, -1 / 12], [3 / 4, 1 / 4]])
+RADAU2_C = np.array([1 / 3, 1.0])
 
 
-def _eigen():
-    d, v = np.linalg.eig(RADAU_A)
-    order = np.argsort(np.abs(d.imag))  # the real eigenvalue first, then the complex pair
-    d, v = d[order], v[:, order]
-    if d[1].imag < 0:  # keep the pair as (d, conj d)
-        d[[1, 2]] = d[[2, 1]]
-        v[:, [1, 2]] = v[:, [2, 1]]
-    return d, v, np.linalg.inv(v)
+class RadauIIA:
+    """A Radau IIA method: its tableau and the eigen-split of A, A = V D V^-1, that turns the
+    stage system into one n x n system per real eigenvalue and per complex pair.
+
+    ``RadauIIA(3)``: order 5, one real and one complex factorisation a step. ``RadauIIA(2)``:
+    order 3, one complex factorisation a step and two stages to correct, so half the
+    right-hand sides a correction. Both are L-stable and stiffly accurate (the last stage is
+    the step's end).
+    """
+
+    def __init__(self, stages: int):
+        if stages not in (2, 3):
+            raise ValueError(f"RadauIIA: stages = {stages!r}; allowed: 2 or 3")
+        self.stages = stages
+        self.order = 2 * stages - 1
+        self.A = RADAU_A if stages == 3 else RADAU2_A
+        self.c = RADAU_C if stages == 3 else RADAU2_C
+        d, v = np.linalg.eig(self.A)
+        order = np.argsort(np.abs(d.imag))  # a real eigenvalue first, then the complex pair
+        d, v = d[order], v[:, order]
+        k = stages - 2  # where the pair starts
+        if d[k].imag < 0:  # keep the pair as (d, conj d)
+            d[[k, k + 1]] = d[[k + 1, k]]
+            v[:, [k, k + 1]] = v[:, [k + 1, k]]
+        self.d, self.V, self.Vinv = d, v, np.linalg.inv(v)
+
+    def __repr__(self):
+        return f"RadauIIA({self.stages})"
 
 
-_D, _V, _VINV = _eigen()
+RADAU3 = RadauIIA(3)
+RADAU2 = RadauIIA(2)
+_METHODS = {2: RADAU2, 3: RADAU3}
+
+
+def method(stages: int) -> RadauIIA:
+    """The Radau IIA method with ``stages`` stages (2 or 3)."""
+    if stages not in _METHODS:
+        raise ValueError(f"Radau IIA stages = {stages!r}; allowed: 2 or 3")
+    return _METHODS[stages]
 
 
 def after(first, x):
@@ -74,23 +112,34 @@ def after(first, x):
 
 
 class Factors:
-    """LU factorisations of I - h d_k J for the real and the complex eigenvalue of A."""
+    """LU factorisations of I - h d_k J for the eigenvalues of the method's A: the real one
+    (three stages) and one of the complex pair."""
 
-    def __init__(self, J, h):
+    def __init__(self, J, h, method: RadauIIA = RADAU3):
         n = J.shape[0]
         eye = jnp.eye(n)
-        self.real = jsl.lu_factor(eye - h * float(_D[0].real) * J)
-        a_cplx = after(self.real, eye.astype(jnp.complex128) - h * complex(_D[1]) * J)
+        self.method = method
+        d = method.d
+        if method.stages == 3:
+            self.real = jsl.lu_factor(eye - h * float(d[0].real) * J)
+            a_cplx = after(self.real, eye.astype(jnp.complex128) - h * complex(d[1]) * J)
+        else:
+            self.real = None
+            a_cplx = eye.astype(jnp.complex128) - h * complex(d[0]) * J
         self.cplx = jsl.lu_factor(a_cplx)
 
     def solve(self, R):
-        """(I - h A (x) J)^{-1} R for R of shape (3, n) or (3, n, k) (real)."""
-        vinv = jnp.asarray(_VINV)
-        v = jnp.asarray(_V)
+        """(I - h A (x) J)^{-1} R for R of shape (s, n) or (s, n, k) (real)."""
+        vinv = jnp.asarray(self.method.Vinv)
+        v = jnp.asarray(self.method.V)
         W = jnp.tensordot(vinv, R.astype(jnp.complex128), axes=1)
-        w0 = jsl.lu_solve(self.real, after(self.cplx, W[0].real)).astype(jnp.complex128)
-        w1 = jsl.lu_solve(self.cplx, after(w0, W[1]))
-        Wn = jnp.stack([w0, w1, jnp.conj(w1)])
+        if self.real is None:
+            w1 = jsl.lu_solve(self.cplx, after(self.cplx, W[0]))
+            Wn = jnp.stack([w1, jnp.conj(w1)])
+        else:
+            w0 = jsl.lu_solve(self.real, after(self.cplx, W[0].real)).astype(jnp.complex128)
+            w1 = jsl.lu_solve(self.cplx, after(w0, W[1]))
+            Wn = jnp.stack([w0, w1, jnp.conj(w1)])
         return jnp.tensordot(v, Wn, axes=1).real
 
 
@@ -98,13 +147,15 @@ class Factors:
 BLEND_FROM = 0.25
 
 
-def radau_step(f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0):
+def radau_step(
+    f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0, method: RadauIIA = RADAU3
+):
     """One Radau IIA step of y' = f(node, y); returns (y_next, factors, J, residual).
 
-    ``nodes`` holds what f needs at the step's start and at its three stage points (a pytree
-    with a leading axis of 4), precomputed because the grid is fixed. The stage increments
-    start from zero (the stiff components would make an explicit guess overshoot) and take
-    ``newton`` simplified-Newton corrections; ``residual`` is the max-norm of the last
+    ``nodes`` holds what f needs at the step's start and at its stage points (a pytree with a
+    leading axis of ``method.stages + 1``), precomputed because the grid is fixed. The stage
+    increments start from zero (the stiff components would make an explicit guess overshoot)
+    and take ``newton`` simplified-Newton corrections; ``residual`` is the max-norm of the last
     correction, a convergence diagnostic. A step whose last correction is above a quarter of
     ``tol`` takes ``extra`` more with the same factorisations, blended in as the correction
     rises to ``tol`` (fully taken above it), before its caller falls back to sub-steps; the
@@ -115,14 +166,15 @@ def radau_step(f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0):
             f"radau_step: extra={extra} corrections need a tolerance tol > 0, got {tol}"
         )
     n = y.shape[0]
-    a = jnp.asarray(RADAU_A)
-    node = [jax.tree_util.tree_map(lambda x, i=i: x[i], nodes) for i in range(4)]
+    s = method.stages
+    a = jnp.asarray(method.A)
+    node = [jax.tree_util.tree_map(lambda x, i=i: x[i], nodes) for i in range(s + 1)]
     J = jax.jacfwd(lambda yy: f(node[0], yy))(y)
-    fac = Factors(J, h)
-    Z = jnp.zeros((3, n))
+    fac = Factors(J, h, method)
+    Z = jnp.zeros((s, n))
 
     def body(Z, _):
-        F = jnp.stack([f(node[i + 1], y + Z[i]) for i in range(3)])
+        F = jnp.stack([f(node[i + 1], y + Z[i]) for i in range(s)])
         G = Z - h * (a @ F)
         dZ = fac.solve(-G)
         return Z + dZ, jnp.max(jnp.abs(dZ))
@@ -154,17 +206,17 @@ def radau_step(f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0):
         Zx, res_x, _ = jax.lax.while_loop(more, one, (Z, res, jnp.asarray(0)))
         Z = Z + w * (Zx - Z)
         res = (1.0 - w) * res + w * res_x
-    return y + Z[2], fac, J, res
+    return y + Z[-1], fac, J, res
 
 
 def step_sensitivity(fac: Factors, J, h, y_next):
     """dy_{n+1}/dy_n of a converged Radau step with the simplified Jacobian J (its solves
     ordered after the step's own, which gave ``y_next``: see :func:`after`)."""
     n = J.shape[0]
-    c = jnp.asarray(RADAU_C)
+    c = jnp.asarray(fac.method.c)
     R = after(y_next, h * c[:, None, None] * J[None])
     X = fac.solve(R)
-    return jnp.eye(n) + X[2]
+    return jnp.eye(n) + X[-1]
 
 
 # The first uniform step is split into steps growing by factors of 2 from 1/64 of it. The state
@@ -180,18 +232,31 @@ def step_grid(span, steps: int):
     return np.concatenate([GRADING, np.ones(steps - 1)]) / steps
 
 
-def step_nodes(make_node, t0, span, steps: int):
+def step_nodes(make_node, t0, span, steps: int, method: RadauIIA = RADAU3):
     """What f needs at each step's start and stage points: pytree with leading axes
-    (steps + 6, 4), on the graded grid, and the step sizes."""
+    (steps + 6, stages + 1), on the graded grid, and the step sizes."""
     frac = step_grid(span, steps)
     h = span * frac
     starts = t0 + span * np.concatenate([[0.0], np.cumsum(frac)[:-1]])
-    offsets = np.concatenate([[0.0], RADAU_C])
+    offsets = np.concatenate([[0.0], method.c])
     t = jnp.asarray(starts)[:, None] + jnp.asarray(h)[:, None] * offsets[None, :]
     return jax.vmap(jax.vmap(make_node))(t), jnp.asarray(h)
 
 
-def _substeps(f, make_node, t0, h, y, newton, tol, sensitivity, max_attempts, skip=False, extra=0):
+def _substeps(
+    f,
+    make_node,
+    t0,
+    h,
+    y,
+    newton,
+    tol,
+    sensitivity,
+    max_attempts,
+    skip=False,
+    extra=0,
+    method: RadauIIA = RADAU3,
+):
     """Integrate over [t0, t0 + h] with step halving and doubling until every sub-step's
     stage iterations converge below ``tol``: the rare steps where a chamber's state swings
     through orders of magnitude of stiffness (a void collapsing as a cavitating chamber opens
@@ -202,11 +267,11 @@ def _substeps(f, make_node, t0, h, y, newton, tol, sensitivity, max_attempts, sk
     members that do not need sub-steps skip the loop (it runs only while one of them does).
     """
     n = y.shape[0]
-    offsets = jnp.concatenate([jnp.zeros(1), jnp.asarray(RADAU_C)])
+    offsets = jnp.concatenate([jnp.zeros(1), jnp.asarray(method.c)])
 
     def attempt(t, hs, yy):
         nodes = jax.vmap(make_node)(t + hs * offsets)
-        return radau_step(f, nodes, yy, hs, newton, extra, tol)
+        return radau_step(f, nodes, yy, hs, newton, extra, tol, method)
 
     def cond(c):
         done, _, _, _, _, k, _ = c
@@ -250,12 +315,14 @@ def integrate(
     max_attempts: int = 200,
     sample_monodromy: bool = False,
     extra: int = 0,
+    method: RadauIIA = RADAU3,
 ):
     """Integrate y' = f(node, y) over ``span`` on the graded grid of :func:`step_nodes`.
 
-    ``nodes`` is the pair returned by :func:`step_nodes`. A step whose stage iterations do not
-    converge below ``tol`` (in ``newton`` corrections and up to ``extra`` more) is redone by
-    adaptive sub-steps (which need ``make_node`` to evaluate f's nodes at other angles).
+    ``nodes`` is the pair returned by :func:`step_nodes` for the same ``method``. A step whose
+    stage iterations do not converge below ``tol`` (in ``newton`` corrections and up to
+    ``extra`` more) is redone by adaptive sub-steps (which need ``make_node`` to evaluate f's
+    nodes at other angles).
     Returns (y_end, monodromy or None, max accepted stage residual, samples or None) where
     samples are the states at the ends of the uniform steps, (steps, n) (the graded start
     counts as one uniform step). With ``sample_monodromy`` (and ``sensitivity``) the samples
@@ -269,14 +336,25 @@ def integrate(
     def body(carry, x):
         nd, h, t = x
         y, M = carry
-        y1, fac, J, res = radau_step(f, nd, y, h, newton, extra, tol)
+        y1, fac, J, res = radau_step(f, nd, y, h, newton, extra, tol, method)
         ok = (res < tol) & jnp.all(jnp.isfinite(y1))
         if sensitivity:
             S1 = step_sensitivity(fac, J, h, y1)
         if make_node is not None:
             y_sub = after(S1, y) if sensitivity else y
             y2, S2, _, res2 = _substeps(
-                f, make_node, t, h, y_sub, newton, tol, sensitivity, max_attempts, ok, extra
+                f,
+                make_node,
+                t,
+                h,
+                y_sub,
+                newton,
+                tol,
+                sensitivity,
+                max_attempts,
+                ok,
+                extra,
+                method,
             )
             y1 = jnp.where(ok, y1, y2)
             res = jnp.where(ok, res, res2)

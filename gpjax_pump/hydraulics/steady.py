@@ -56,6 +56,11 @@ class SolverOptions(eqx.Module):
     # above stage_tol / 4, before a step still above stage_tol is redone in sub-steps.
     stage_extra: int = eqx.field(static=True, default=4)
     warmup: int = eqx.field(static=True, default=3)
+    # Stages of the Radau IIA method (integrate.RadauIIA): 2 (order 3) by default, which
+    # corrects two stages a step instead of three and factorises one complex matrix instead
+    # of a real and a complex one. At 180 steps its orbits are within 0.003 bar of the
+    # three-stage method at 960 steps (the three-stage method at 180: within 0.0002 bar).
+    stages: int = eqx.field(static=True, default=2)
 
 
 def options_from(numerics) -> SolverOptions:
@@ -63,6 +68,7 @@ def options_from(numerics) -> SolverOptions:
         steps=numerics.steps_per_pitch,
         tol_bar=numerics.newton_tol / u.BAR,
         max_iter=numerics.newton_max_iter,
+        stages=numerics.radau_stages,
     )
 
 
@@ -139,7 +145,8 @@ def pitch_map(
     """Integrate one pitch from phi = 0 in the log-pressure state; returns
     (s_end, monodromy, stage residual, samples) (samples as in :func:`.integrate.integrate`)."""
     alpha = 2.0 * np.pi / hyd.teeth
-    nodes = ig.step_nodes(hyd.node, 0.0, alpha, opts.steps)
+    method = ig.method(opts.stages)
+    nodes = ig.step_nodes(hyd.node, 0.0, alpha, opts.steps, method)
     return ig.integrate(
         log_rhs(hyd, op),
         nodes,
@@ -153,6 +160,7 @@ def pitch_map(
         tol=opts.stage_tol,
         sample_monodromy=sample_monodromy,
         extra=opts.stage_extra,
+        method=method,
     )
 
 

@@ -173,6 +173,7 @@ class Numerics(eqx.Module):
     centre_distance_span: float = eqx.field(static=True)
     profile_points: int = eqx.field(static=True)
     steps_per_pitch: int = eqx.field(static=True)
+    radau_stages: int = eqx.field(static=True)
     newton_tol: float = eqx.field(static=True)
     newton_max_iter: int = eqx.field(static=True)
     coupling_tol: float = eqx.field(static=True)

@@ -729,6 +729,15 @@ FIELDS: tuple[FieldSpec, ...] = (
         doc="implicit integration steps over one tooth pitch in the periodic solve (best a "
         "multiple of table_points / teeth, so that steps end on the tables' knots)",
     ),
+    _i(
+        "numerics.radau_stages",
+        ("numerics", "radau_stages"),
+        2,
+        3,
+        default=2,
+        doc="stages of the Radau IIA integrator: 2 (order 3) or 3 (order 5, more accurate "
+        "per step and slower)",
+    ),
     _f(
         "numerics.newton_tol_bar",
         ("numerics", "newton_tol"),
