@@ -5,8 +5,8 @@ the state at the start (the monodromy matrix) for Newton's method. We integrate 
 IIA method (L-stable: the trapped volumes make the system stiff, with time constants of
 microseconds against a pitch of milliseconds) on a fixed grid of steps over the pitch, solving
 each step's stage equations by simplified Newton with the Jacobian J at the step's start. Two
-methods (:class:`RadauIIA`): two stages, order 3, the library's default
-(``numerics.radau_stages``), and three stages, order 5.
+methods (:class:`RadauIIA`, ``numerics.radau_stages``): three stages, order 5, the default, and
+two stages, order 3.
 
 As in Hairer and Wanner's RADAU5, the sn x sn stage matrix I - h A (x) J is split by the
 eigenvectors of A, A = V D V^-1: with three stages it becomes one real and one complex n x n
@@ -16,11 +16,12 @@ system and its conjugate. At convergence the step map's derivative is, with that
 which reuses the factorisations; the product over the steps is the monodromy. (n x n solves
 are also far faster than one sn x sn solve with many right-hand sides in XLA on CPU.)
 
-Why two stages by default: a step's cost is its Jacobian, its factorisations and its stage
-corrections (s right-hand sides each), and at the grid the periodic solve needs (180 steps a
-pitch, set by the tables' knots and the ripple) the order-3 method's orbits are within 0.003
-bar of a 960-step reference, far inside the accuracy asked of them (B5, 0.1 bar), for about
-two thirds of the three-stage method's time.
+Why three stages by default: a step's cost is its Jacobian, its factorisations and its stage
+corrections (s right-hand sides each), so two stages make the coupled solve about a quarter
+cheaper (2.66-2.72 s against 3.48-3.87 s over six points of ref-8.2cc, one process), but at
+the grid the periodic solve needs (180 steps a pitch, set by the tables' knots and the ripple)
+the order-3 method's pressures over the pitch were 0.02-0.15 bar off a 720-step reference
+against 0.003-0.04 bar for order 5, and the performance guide asks for 0.1 bar (B5).
 
 A fixed grid keeps the cost independent of the operating point and batches without waste
 under ``vmap``; its accuracy is checked against scipy's LSODA in the tests and the benchmark.

@@ -56,11 +56,12 @@ class SolverOptions(eqx.Module):
     # above stage_tol / 4, before a step still above stage_tol is redone in sub-steps.
     stage_extra: int = eqx.field(static=True, default=4)
     warmup: int = eqx.field(static=True, default=3)
-    # Stages of the Radau IIA method (integrate.RadauIIA): 2 (order 3) by default, which
+    # Stages of the Radau IIA method (integrate.RadauIIA): 3 (order 5) by default. 2 (order 3)
     # corrects two stages a step instead of three and factorises one complex matrix instead
-    # of a real and a complex one. At 180 steps its orbits are within 0.003 bar of the
-    # three-stage method at 960 steps (the three-stage method at 180: within 0.0002 bar).
-    stages: int = eqx.field(static=True, default=2)
+    # of a real and a complex one: the coupled solve took 2.66-2.72 s against 3.48-3.87 s over
+    # six points of ref-8.2cc, but its pressures over the pitch were 0.02-0.15 bar off a
+    # 720-step reference against 0.003-0.04 bar (the guide's B5 asks for 0.1 bar).
+    stages: int = eqx.field(static=True, default=3)
 
 
 def options_from(numerics) -> SolverOptions:

@@ -734,9 +734,9 @@ FIELDS: tuple[FieldSpec, ...] = (
         ("numerics", "radau_stages"),
         2,
         3,
-        default=2,
-        doc="stages of the Radau IIA integrator: 2 (order 3) or 3 (order 5, more accurate "
-        "per step and slower)",
+        default=3,
+        doc="stages of the Radau IIA integrator: 3 (order 5) or 2 (order 3: about a quarter "
+        "faster, pressures over the pitch up to ~0.15 bar less accurate at 180 steps)",
     ),
     _f(
         "numerics.newton_tol_bar",
