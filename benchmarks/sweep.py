@@ -20,7 +20,8 @@
   cold, then warm. A chunk after the first is pure computation, so the first chunk's excess
   over it is the solve's compilation (cold) or its load from the cache (warm); the time to
   start computing is the process's wall time less the chunks' computation (start-up, imports,
-  geometry build, compilation or cache load). ``--quick``: 2 points in chunks of 1.
+  geometry build, compilation or cache load). ``--quick``: 2n points (n the device count) in
+  two chunks of n; otherwise 4n in two chunks of 2n.
 
 ``--b4-only`` skips B2 and ``--b2-only`` skips B4 (the skipped figure's keys are null).
 Progress goes to stderr; the last line of stdout is the JSON (also written to
@@ -161,11 +162,14 @@ def _cli_run(out_dir: Path, cache: Path, argv: list[str]) -> dict:
         raise RuntimeError(f"the sweep command failed ({proc.returncode}): {proc.stderr[-2000:]}")
     summary = json.loads(proc.stdout)
     chunks = summary["chunk_seconds"]
+    if len(chunks) < 2:  # no chunk of pure computation to compare the first with
+        raise RuntimeError(f"B4 needs two chunks or more, the sweep made {len(chunks)}")
     compute = chunks[-1]
     return {
         "exit_code": proc.returncode,
         "wall_seconds": wall,
         "build_seconds": summary["build_seconds"],
+        "devices": summary["devices"],
         "chunk_seconds": chunks,
         "solve_compile_seconds": chunks[0] - compute,
         "start_seconds": wall - compute * len(chunks),
@@ -175,12 +179,14 @@ def _cli_run(out_dir: Path, cache: Path, argv: list[str]) -> dict:
 
 
 def b4(quick: bool):
-    if quick:
-        argv = ["--speeds-rpm", "1000,2000", "--pressures-bar", "100", "--temperatures-c", "40"]
-        argv += ["--chunk-size", "1"]
-    else:
-        argv = ["--speeds-rpm", "1000,2000", "--pressures-bar", "100,200", "--temperatures-c"]
-        argv += ["40", "--chunk-size", "2"]
+    # Two chunks of equal size, each a multiple of the device count (the CLI's, the same as
+    # this process's): a chunk's points are sharded over the devices, one point per device
+    # and pressure.
+    n = len(jax.devices())
+    speeds = ",".join(f"{v:.0f}" for v in np.linspace(1000.0, 3500.0, 2 * n))
+    pressures = "100" if quick else "100,200"
+    argv = ["--speeds-rpm", speeds, "--pressures-bar", pressures, "--temperatures-c", "40"]
+    argv += ["--chunk-size", str(n if quick else 2 * n)]
     with tempfile.TemporaryDirectory(prefix="gpjax-pump-b4-") as tmp:
         cache = Path(tmp) / "cache"
         cold = _cli_run(Path(tmp) / "cold", cache, argv)

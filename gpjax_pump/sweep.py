@@ -10,8 +10,10 @@ the padding is dropped. Each point becomes one flat row of engineering values
 (:func:`to_engineering`'s dict with its nested keys flattened, see :func:`flatten_row`).
 
 Devices: the batch axis is split over a 1-D :class:`jax.sharding.Mesh` of the devices (all of
-``jax.devices()`` by default), the model replicated. On one host with several CPU "devices" set
-``XLA_FLAGS=--xla_force_host_platform_device_count=N`` before JAX starts. A multi-host run needs
+``jax.devices()`` by default), the model replicated, the chunk's points dealt round-robin. On a
+CPU, importing the package gives JAX one device per usable core (:mod:`gpjax_pump._config`;
+``GPJAX_PUMP_CPU_DEVICES`` or ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` before JAX
+starts choose another count), so a map uses every core. A multi-host run needs
 ``jax.distributed.initialize()`` in every process before the sweep, and the same call on every
 process: ``jax.devices()`` is then the global device list, each process feeds only its own
 shards (:func:`jax.make_array_from_callback`), and the results are gathered to every process.
