@@ -433,7 +433,7 @@ def sweep(
     # Each device gets the chunk's points dealt round-robin (device k: points k, k + n, ...),
     # not a contiguous block: the grid runs speed outermost, and a point's cost depends on
     # where it lies (5-8 coupling iterations, sub-steps where a chamber cavitates), so every
-    # device gets a share of each part of the grid and none waits long for another.
+    # device gets a share of each part of the grid rather than one corner of it.
     deal = np.arange(size).reshape(-1, sharder.n).T.ravel()
     undeal = np.argsort(deal)
     advance, close = _progress_reporter(progress, n, n_chunks)

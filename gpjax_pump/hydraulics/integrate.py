@@ -85,10 +85,9 @@ _METHODS = {2: RADAU2, 3: RADAU3}
 
 
 def method(stages: int) -> RadauIIA:
-    """The Radau IIA method with ``stages`` stages (2 or 3)."""
-    if stages not in _METHODS:
-        raise ValueError(f"Radau IIA stages = {stages!r}; allowed: 2 or 3")
-    return _METHODS[stages]
+    """The Radau IIA method with ``stages`` stages (2 or 3; another count is refused by
+    :class:`RadauIIA`)."""
+    return _METHODS[stages] if stages in _METHODS else RadauIIA(stages)
 
 
 def after(first, x):
@@ -135,7 +134,7 @@ class Factors:
         v = jnp.asarray(self.method.V)
         W = jnp.tensordot(vinv, R.astype(jnp.complex128), axes=1)
         if self.real is None:
-            w1 = jsl.lu_solve(self.cplx, after(self.cplx, W[0]))
+            w1 = jsl.lu_solve(self.cplx, W[0])  # after its LU by data, nothing else to wait on
             Wn = jnp.stack([w1, jnp.conj(w1)])
         else:
             w0 = jsl.lu_solve(self.real, after(self.cplx, W[0].real)).astype(jnp.complex128)
