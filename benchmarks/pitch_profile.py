@@ -5,8 +5,10 @@
 ref-8.2cc at 2000 rpm, 150 bar, 40 C, from the solver's initial guess, in one process:
 
 - the right-hand side f (one evaluation, and one inside a 100-step scan, which leaves out the
-  dispatch of a single call), its Jacobian by ``jax.jacfwd`` (one column per state), the two LU
-  factorisations of a Radau step, one whole Radau step with and without its sensitivity;
+  dispatch of a single call), its Jacobian as the solver assembles it (each path's two partial
+  derivatives, :func:`gpjax_pump.hydraulics.steady.log_jacobian`) and by ``jax.jacfwd`` (one
+  tangent per state), the two LU factorisations of a Radau step, one whole Radau step with and
+  without its sensitivity;
 - one pitch (``steps_per_pitch`` + 6 graded steps) without and with the monodromy matrix;
 - the Jacobian's sparsity over the pitch (union over every third step): nonzeros per row,
   and how many colours a greedy column colouring needs without the suction and delivery rows
@@ -59,29 +61,32 @@ def main(argv=None):
     alpha = 2.0 * np.pi / hyd.teeth
     s0 = st.initial_guess(hyd, op)
     f = st.log_rhs(hyd, op)
+    fj = st.log_jacobian(hyd, op)
     method = ig.method(opts.stages)
     nodes, hs = ig.step_nodes(hyd.node, 0.0, alpha, opts.steps, method)
     k = len(ig.GRADING) + 3  # a uniform step
     node, h = _pick(nodes, k), float(hs[k])
 
-    jac = jax.jit(lambda nd, s: jax.jacfwd(lambda y: f(_pick(nd, 0), y))(s))
+    jac_fwd = jax.jit(lambda nd, s: jax.jacfwd(lambda y: f(_pick(nd, 0), y))(s))
+    jac = jax.jit(lambda nd, s: fj(_pick(nd, 0), s)[1])
     J = jac(node, s0)
 
     def scan100(nd, s):
         return jax.lax.scan(lambda c, _: (f(_pick(nd, 0), c * (1.0 + 1e-9)), None), s, None, 100)
 
     def step_and_sensitivity(nd, s):
-        y, fac, Jy, _ = ig.radau_step(f, nd, s, h, opts.stage_newton, method=method)
+        y, fac, Jy, _ = ig.radau_step(f, nd, s, h, opts.stage_newton, method=method, jac=fj)
         return y, ig.step_sensitivity(fac, Jy, h, y)
 
     ms = {}
     cases = [
         ("f", jax.jit(lambda nd, s: f(_pick(nd, 0), s)), (node, s0), 5),
         ("f_in_scan", jax.jit(lambda nd, s: scan100(nd, s)[0]), (node, s0), 5),
-        ("jacobian_jacfwd", jac, (node, s0), 5),
+        ("jacobian_assembled", jac, (node, s0), 5),
+        ("jacobian_jacfwd", jac_fwd, (node, s0), 5),
         ("lu_factors", jax.jit(lambda J: ig.Factors(J, h, method).cplx), (J,), 5),
         ("radau_step", jax.jit(lambda nd, s: ig.radau_step(
-            f, nd, s, h, opts.stage_newton, method=method)[0]), (node, s0), 5),
+            f, nd, s, h, opts.stage_newton, method=method, jac=fj)[0]), (node, s0), 5),
         ("radau_step_with_sensitivity", jax.jit(step_and_sensitivity), (node, s0), 5),
         ("pitch", jax.jit(lambda s: st.pitch_map(hyd, op, s, opts, False)[0]), (s0,), 3),
         ("pitch_with_monodromy", jax.jit(lambda s: st.pitch_map(hyd, op, s, opts, True)[:2]),
@@ -115,7 +120,8 @@ def main(argv=None):
         "steps_per_pitch": n_steps,
         "milliseconds": ms,
         "pitch_ms_per_step": ms["pitch"] / n_steps,
-        "jacobian_over_step": ms["jacobian_jacfwd"] / ms["radau_step"],
+        "jacobian_over_step": ms["jacobian_assembled"] / ms["radau_step"],
+        "jacfwd_over_assembled": ms["jacobian_jacfwd"] / ms["jacobian_assembled"],
         "jacobian_nonzeros_per_row": pattern.sum(axis=1).tolist(),
         "colours_without_port_rows": len(colours),
     }

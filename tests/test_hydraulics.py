@@ -18,6 +18,7 @@ from _shared import built_geometry, ideal_hydraulics
 import gpjax_pump.cli as cli
 from gpjax_pump import simulate as sim
 from gpjax_pump import units as u
+from gpjax_pump.hydraulics import integrate as ig
 from gpjax_pump.hydraulics import model as hm
 from gpjax_pump.hydraulics import steady as st
 from gpjax_pump.hydraulics.results import to_engineering
@@ -107,6 +108,55 @@ def test_flow_bookkeeping_follows_the_connection_layout(z):
                 expected[b[k]] += m[k]
     net = np.asarray(hm._net_inflow(jnp.asarray(flows[0]), jnp.asarray(flows[1]), z))
     np.testing.assert_allclose(net, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("z", [9, 12])
+def test_jacobian_scatter_follows_the_connection_layout(z):
+    """Each path's two partial derivatives land where the layout's (from, to) says: here
+    against the net inflow's Jacobian built entry by entry from the layout."""
+    n = 2 * z + 2
+    layouts = [hm._layout(g) for g in hm._connections(z)]
+    a = np.concatenate([src for _, src, _ in layouts])
+    b = np.concatenate([dst for _, _, dst in layouts])
+    rng = np.random.default_rng(z)
+    da, db = rng.normal(size=a.size), rng.normal(size=a.size)
+    expected = np.zeros((n, n))
+    for k in range(a.size):
+        for end, d in ((a[k], da[k]), (b[k], db[k])):
+            if end < n:  # an external end has no state
+                expected[b[k], end] += d
+                if a[k] < n:
+                    expected[a[k], end] -= d
+    idx, sign = hm._jacobian_scatter(z)
+    vals = np.concatenate([da, db, da, db]) * sign
+    got = np.zeros(n * n + 1)
+    np.add.at(got, idx, vals)
+    np.testing.assert_allclose(got[:-1].reshape(n, n), expected, rtol=0, atol=1e-12)
+
+
+def test_assembled_jacobian_matches_forward_mode(model):
+    """The integrator's assembled Jacobian of the log-state right-hand side against
+    ``jax.jacfwd`` of the right-hand side itself, over the pitch and over states from
+    cavitating (the air floor and the clip) to far above delivery."""
+    hyd = model.hydraulics
+    nodes, _ = ig.step_nodes(hyd.node, 0.0, 2 * np.pi / hyd.teeth, 12)
+    pick = jax.tree_util.tree_map(lambda x: x[:, 1], nodes)
+
+    def one(nd, s, op):
+        f = st.log_rhs(hyd, op)
+        return jax.jacfwd(lambda y: f(nd, y))(s), f(nd, s), *st.log_jacobian(hyd, op)(nd, s)
+
+    both = jax.jit(jax.vmap(one, in_axes=(0, 0, None)))
+    rng = np.random.default_rng(3)
+    for n_rpm, p_bar, t in ((2000.0, 150.0, 40.0), (500.0, 250.0, 20.0), (3500.0, 20.0, 90.0)):
+        op = _point(n_rpm, p_bar, t)
+        s0 = np.asarray(st.initial_guess(hyd, op))
+        states = s0 + rng.normal(0.0, 2.0, size=(pick.volume.shape[0], s0.size))
+        states[0, :4] = -25.0  # below the clip
+        ref, f_ref, f_got, jac = both(pick, jnp.asarray(states), op)
+        np.testing.assert_allclose(np.asarray(f_got), np.asarray(f_ref), rtol=1e-12, atol=0)
+        for r, j in zip(np.asarray(ref), np.asarray(jac), strict=True):
+            np.testing.assert_allclose(j, r, rtol=1e-10, atol=1e-12 * np.abs(r).max())
 
 
 # --- the zero-leakage limit against kinematics ------------------------------------------------

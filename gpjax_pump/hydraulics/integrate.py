@@ -148,9 +148,20 @@ BLEND_FROM = 0.25
 
 
 def radau_step(
-    f, nodes, y, h, newton: int, extra: int = 0, tol: float = 0.0, method: RadauIIA = RADAU3
+    f,
+    nodes,
+    y,
+    h,
+    newton: int,
+    extra: int = 0,
+    tol: float = 0.0,
+    method: RadauIIA = RADAU3,
+    jac=None,
 ):
     """One Radau IIA step of y' = f(node, y); returns (y_next, factors, J, residual).
+
+    ``jac(node, y)``, when given, returns (f, df/dy) (an assembled Jacobian); else the
+    Jacobian is ``jax.jacfwd`` of f.
 
     ``nodes`` holds what f needs at the step's start and at its stage points (a pytree with a
     leading axis of ``method.stages + 1``), precomputed because the grid is fixed. The stage
@@ -169,7 +180,7 @@ def radau_step(
     s = method.stages
     a = jnp.asarray(method.A)
     node = [jax.tree_util.tree_map(lambda x, i=i: x[i], nodes) for i in range(s + 1)]
-    J = jax.jacfwd(lambda yy: f(node[0], yy))(y)
+    J = jax.jacfwd(lambda yy: f(node[0], yy))(y) if jac is None else jac(node[0], y)[1]
     fac = Factors(J, h, method)
     Z = jnp.zeros((s, n))
 
@@ -256,6 +267,7 @@ def _substeps(
     skip=False,
     extra=0,
     method: RadauIIA = RADAU3,
+    jac=None,
 ):
     """Integrate over [t0, t0 + h] with step halving and doubling until every sub-step's
     stage iterations converge below ``tol``: the rare steps where a chamber's state swings
@@ -271,7 +283,7 @@ def _substeps(
 
     def attempt(t, hs, yy):
         nodes = jax.vmap(make_node)(t + hs * offsets)
-        return radau_step(f, nodes, yy, hs, newton, extra, tol, method)
+        return radau_step(f, nodes, yy, hs, newton, extra, tol, method, jac)
 
     def cond(c):
         done, _, _, _, _, k, _ = c
@@ -316,6 +328,7 @@ def integrate(
     sample_monodromy: bool = False,
     extra: int = 0,
     method: RadauIIA = RADAU3,
+    jac=None,
 ):
     """Integrate y' = f(node, y) over ``span`` on the graded grid of :func:`step_nodes`.
 
@@ -326,7 +339,8 @@ def integrate(
     Returns (y_end, monodromy or None, max accepted stage residual, samples or None) where
     samples are the states at the ends of the uniform steps, (steps, n) (the graded start
     counts as one uniform step). With ``sample_monodromy`` (and ``sensitivity``) the samples
-    are a pair (states, their derivatives with respect to y0, (steps, n, n)).
+    are a pair (states, their derivatives with respect to y0, (steps, n, n)). ``jac`` as in
+    :func:`radau_step`.
     """
     keep_m = sensitivity and samples and sample_monodromy
     nodes, hs = nodes
@@ -336,7 +350,7 @@ def integrate(
     def body(carry, x):
         nd, h, t = x
         y, M = carry
-        y1, fac, J, res = radau_step(f, nd, y, h, newton, extra, tol, method)
+        y1, fac, J, res = radau_step(f, nd, y, h, newton, extra, tol, method, jac)
         ok = (res < tol) & jnp.all(jnp.isfinite(y1))
         if sensitivity:
             S1 = step_sensitivity(fac, J, h, y1)
@@ -355,6 +369,7 @@ def integrate(
                 ok,
                 extra,
                 method,
+                jac,
             )
             y1 = jnp.where(ok, y1, y2)
             res = jnp.where(ok, res, res2)

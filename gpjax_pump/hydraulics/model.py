@@ -282,6 +282,24 @@ def _net_inflow(m_o, m_l, z: int):
     return jnp.concatenate([chambers, jnp.stack([suction, delivery])])
 
 
+def _jacobian_scatter(z: int):
+    """Where each path's partial derivatives land in d(net inflow)/dp: (flat indices into an
+    n x n matrix plus one slot, n * n, for the terms of an external end, which is no state;
+    their signs). A path's flow m(p_a, p_b) from a to b adds dm/dp_a to (b, a) and dm/dp_b to
+    (b, b), and takes them from (a, a) and (a, b)."""
+    n = 2 * z + 2
+    orifice, laminar = _connections(z)
+    _, o_src, o_dst = _layout(orifice)
+    _, l_src, l_dst = _layout(laminar)
+    a, b = np.concatenate([o_src, l_src]), np.concatenate([o_dst, l_dst])
+    inner = a < n
+    flat = [b * n + a, b * n + b, a * n + a, a * n + b]
+    keep = [inner, np.ones_like(inner), inner, inner]
+    rows_cols = np.concatenate([np.where(k, f, n * n) for f, k in zip(flat, keep, strict=True)])
+    sign = np.concatenate([np.ones(2 * a.size), -np.ones(2 * a.size)])
+    return rows_cols, sign
+
+
 def _layout(groups):
     slices, src, dst = {}, [], []
     k = 0
@@ -452,8 +470,13 @@ class Hydraulics(eqx.Module):
 
     def _mass_flows(self, nd: Node, p, op: OperatingPoint, fluid):
         """(orifice flows, laminar flows) in kg/s, each from its source to its destination."""
+        pa, pb = _pair_pressures(p, op.p_suction, op.p_delivery, self.teeth)
+        return self._pair_flows(nd, pa, pb, op, fluid)
+
+    def _pair_flows(self, nd: Node, pa, pb, op: OperatingPoint, fluid):
+        """:meth:`_mass_flows` from the pairs' (from, to) pressures: each path's flow depends
+        on its own pair's two pressures only (what :meth:`rhs_jacobian` relies on)."""
         z = self.teeth
-        pa, pb = _pair_pressures(p, op.p_suction, op.p_delivery, z)
         pm = 0.5 * (pa + pb)
         dp = pa - pb
         rho = fluid.density(pm)
@@ -478,6 +501,43 @@ class Hydraulics(eqx.Module):
         net = _net_inflow(m_o, m_l, z)
         rho, k = fluid.density_and_bulk_modulus(p)
         return k / (rho * nd.volume) * (net / op.speed - rho * nd.dvolume) / u.BAR
+
+    def rhs_jacobian(self, nd: Node, x, op: OperatingPoint, fluid, p_of, scale):
+        """(f, df/dx) at one node and state ``x`` of the chamber equations written as
+        f = scale(p) k / (rho V) (net inflow / omega - rho dV/dphi), p = p_of(x) the gauge
+        pressures (Pa); ``p_of`` and ``scale`` act elementwise (the log state's
+        :func:`.steady.log_jacobian`: scale = d ln p_air / dp).
+
+        The Jacobian is assembled from each path's partial derivatives with respect to its two
+        end pressures (a tangent of ones per end, since a path's flow depends on its own pair
+        only), spread by the connection layout, instead of pushing one tangent per state
+        through the oil's laws (``jax.jacfwd``, about six right-hand sides' work). The tests
+        check it against ``jax.jacfwd``.
+        """
+        z = self.teeth
+
+        def diagonal(xx):
+            p = p_of(xx)
+            rho, k = fluid.density_and_bulk_modulus(p)
+            return p, scale(p) * k / (rho * nd.volume), rho
+
+        (p, c, rho), (dp, dc, drho) = jax.jvp(diagonal, (x,), (jnp.ones_like(x),))
+        pa, pb = _pair_pressures(p, op.p_suction, op.p_delivery, z)
+
+        def flows(a, b):
+            return self._pair_flows(nd, a, b, op, fluid)
+
+        m = flows(pa, pb)
+        ma = jax.jvp(lambda a: flows(a, pb), (pa,), (jnp.ones_like(pa),))[1]
+        mb = jax.jvp(lambda b: flows(pa, b), (pb,), (jnp.ones_like(pb),))[1]
+        rows_cols, sign = _jacobian_scatter(z)
+        va, vb = jnp.concatenate(ma), jnp.concatenate(mb)
+        vals = jnp.concatenate([va, vb, va, vb]) * sign
+        n = x.shape[0]
+        j_net = jnp.zeros(n * n + 1, p.dtype).at[rows_cols].add(vals)[:-1].reshape(n, n)
+        balance = _net_inflow(*m, z) / op.speed - rho * nd.dvolume
+        jac = (c / op.speed)[:, None] * j_net * dp[None, :]
+        return c * balance, jac + jnp.diag(dc * balance - c * drho * nd.dvolume)
 
     def rhs(self, phi, p_bar, op: OperatingPoint):
         """dp/dphi in bar/rad at angle phi, for pressures in bar."""

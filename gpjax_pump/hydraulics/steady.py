@@ -134,6 +134,25 @@ def log_rhs(hyd: Hydraulics, op: OperatingPoint):
     return f
 
 
+def log_jacobian(hyd: Hydraulics, op: OperatingPoint):
+    """(f, df/ds) of :func:`log_rhs` at (node, s), the Jacobian assembled by
+    :meth:`.model.Hydraulics.rhs_jacobian`."""
+    fluid = hyd.oil.at(op.temperature)
+    w = hyd.oil.vapour_floor
+
+    def jac(nd, s):
+        return hyd.rhs_jacobian(
+            nd,
+            s,
+            op,
+            fluid,
+            lambda x: from_log(clip_state(x, op), w),
+            lambda p: _dlog_dp(p, w),
+        )
+
+    return jac
+
+
 def pitch_map(
     hyd: Hydraulics,
     op: OperatingPoint,
@@ -162,6 +181,7 @@ def pitch_map(
         sample_monodromy=sample_monodromy,
         extra=opts.stage_extra,
         method=method,
+        jac=log_jacobian(hyd, op),
     )
 
 
