@@ -115,3 +115,45 @@ def test_the_blend_is_continuous_across_the_tolerance(step):
 def test_extra_corrections_without_a_tolerance_are_refused():
     with pytest.raises(ValueError, match="tolerance"):
         ig.radau_step(_rhs, jnp.zeros(4), jnp.asarray(Y0), H, 4, EXTRA, 0.0)
+
+
+@pytest.mark.parametrize("stages", [3, 2])
+def test_the_sensitivity_solve_is_the_last_stage_of_the_full_one(stages):
+    """A step's sensitivity takes only the last stage of (I - h A (x) J)^{-1} (c (x) B),
+    from one solve per factorisation: against the solve of all the stages."""
+    method = ig.method(stages)
+    rng = np.random.default_rng(stages)
+    J = jnp.asarray(rng.normal(size=(6, 6)) * 30.0)
+    B = jnp.asarray(rng.normal(size=(6, 4)))
+    fac = ig.Factors(J, 0.01, method)
+    full = fac.solve(jnp.asarray(method.c)[:, None, None] * B[None])
+    np.testing.assert_allclose(fac.last_stage_of_c(B), full[-1], rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("stages", [3, 2])
+def test_monodromy_of_a_linear_system_against_the_matrix_exponential(stages):
+    """For y' = L y the monodromy over the span is exp(L T) (scipy's expm, independent of the
+    integrator), here for a stiff L with an oscillating pair, through an assembled Jacobian."""
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(7)
+    q, _ = np.linalg.qr(rng.normal(size=(5, 5)))
+    blocks = np.zeros((5, 5))
+    blocks[0, 0], blocks[1, 1], blocks[4, 4] = -1.0, -40.0, -2000.0
+    blocks[2:4, 2:4] = [[-3.0, 2.0], [-2.0, -3.0]]
+    L = q @ blocks @ q.T
+    method = ig.method(stages)
+    span, steps = 1.0, 60
+    nodes = ig.step_nodes(lambda t: t, 0.0, span, steps, method)
+
+    def rhs(_t, y):
+        return jnp.asarray(L) @ y
+
+    def jac(_t, y):
+        return rhs(_t, y), jnp.asarray(L)
+
+    _, M, _, _ = jax.jit(
+        lambda y0: ig.integrate(rhs, nodes, y0, span, steps, 2, True, False, jac=jac, method=method)
+    )(jnp.ones(5))
+    tol = 1e-9 if stages == 3 else 5e-6  # measured 1.2e-11 and 4.0e-7; the entries reach 0.24
+    np.testing.assert_allclose(np.asarray(M), expm(L * span), rtol=0, atol=tol)

@@ -74,6 +74,13 @@ class RadauIIA:
             d[[k, k + 1]] = d[[k + 1, k]]
             v[:, [k, k + 1]] = v[:, [k + 1, k]]
         self.d, self.V, self.Vinv = d, v, np.linalg.inv(v)
+        # The last stage of (I - h A (x) J)^{-1} (c (x) B), what a step's sensitivity needs,
+        # is sum_k g_k (I - h d_k J)^{-1} B with g_k = V[-1, k] (V^-1 c)_k; the pair's two
+        # terms are conjugate, so the real part of twice the first is their sum.
+        g = v[-1] * (self.Vinv @ self.c)
+        assert np.allclose(g[k + 1], np.conj(g[k])) and abs(g[:k].imag).max(initial=0) < 1e-14
+        self.g_real = float(g[0].real) if k else None
+        self.g_pair = complex(g[k])
 
     def __repr__(self):
         return f"RadauIIA({self.stages})"
@@ -142,6 +149,22 @@ class Factors:
             Wn = jnp.stack([w0, w1, jnp.conj(w1)])
         return jnp.tensordot(v, Wn, axes=1).real
 
+    def last_stage_of_c(self, B):
+        """The last stage of (I - h A (x) J)^{-1} (c (x) B) for B of shape (n, k) (real):
+        one solve per factorisation, without the stages the caller does not need."""
+        m = self.method
+        w = jsl.lu_solve(self.cplx, B.astype(jnp.complex128))
+        out = 2.0 * (m.g_pair * w).real
+        if self.real is not None:
+            out = out + m.g_real * jsl.lu_solve(self.real, after(w, B))
+        return out
+
+
+# The first sub-step of a step that missed the tolerance, as a fraction of it. Most such steps
+# then went through in two halves; a start at a quarter took three sub-steps (a quarter, a
+# half, a quarter) for the same steps: over three points of ref-8.2cc the coupled solve took
+# 1.45 s against 1.52 s, the orbits within 4e-5 bar.
+SUBSTEP_START = 0.5
 
 # Where the extra stage corrections start to be blended in, as a fraction of the tolerance.
 BLEND_FROM = 0.25
@@ -157,20 +180,24 @@ def radau_step(
     tol: float = 0.0,
     method: RadauIIA = RADAU3,
     jac=None,
+    start=None,
+    stages_out: bool = False,
 ):
-    """One Radau IIA step of y' = f(node, y); returns (y_next, factors, J, residual).
+    """One Radau IIA step of y' = f(node, y); returns (y_next, factors, J, residual), and the
+    stage increments Z (stages, n) after them with ``stages_out``.
 
     ``jac(node, y)``, when given, returns (f, df/dy) (an assembled Jacobian); else the
     Jacobian is ``jax.jacfwd`` of f.
 
     ``nodes`` holds what f needs at the step's start and at its stage points (a pytree with a
     leading axis of ``method.stages + 1``), precomputed because the grid is fixed. The stage
-    increments start from zero (the stiff components would make an explicit guess overshoot)
-    and take ``newton`` simplified-Newton corrections; ``residual`` is the max-norm of the last
-    correction, a convergence diagnostic. A step whose last correction is above a quarter of
-    ``tol`` takes ``extra`` more with the same factorisations, blended in as the correction
-    rises to ``tol`` (fully taken above it), before its caller falls back to sub-steps; the
-    steps that converge in ``newton`` skip them (a while loop).
+    increments start from ``start`` (zero when None; :func:`integrate` extrapolates the step
+    before, see :func:`extrapolation`) and take ``newton`` simplified-Newton corrections;
+    ``residual`` is the max-norm of the last correction, a convergence diagnostic. A step
+    whose last correction is above a quarter of ``tol`` takes ``extra`` more with the same
+    factorisations, blended in as the correction rises to ``tol`` (fully taken above it),
+    before its caller falls back to sub-steps; the steps that converge in ``newton`` skip
+    them (a while loop).
     """
     if extra > 0 and not tol > 0.0:
         raise ValueError(
@@ -182,7 +209,7 @@ def radau_step(
     node = [jax.tree_util.tree_map(lambda x, i=i: x[i], nodes) for i in range(s + 1)]
     J = jax.jacfwd(lambda yy: f(node[0], yy))(y) if jac is None else jac(node[0], y)[1]
     fac = Factors(J, h, method)
-    Z = jnp.zeros((s, n))
+    Z = jnp.zeros((s, n)) if start is None else start
 
     def body(Z, _):
         F = jnp.stack([f(node[i + 1], y + Z[i]) for i in range(s)])
@@ -217,17 +244,44 @@ def radau_step(
         Zx, res_x, _ = jax.lax.while_loop(more, one, (Z, res, jnp.asarray(0)))
         Z = Z + w * (Zx - Z)
         res = (1.0 - w) * res + w * res_x
+    if stages_out:
+        return y + Z[-1], fac, J, res, Z
     return y + Z[-1], fac, J, res
+
+
+def extrapolation(method: RadauIIA, ratio: float) -> np.ndarray:
+    """E with Z_next^0 = E Z: the starting stage increments of a step of length ratio h after
+    a step of length h with stage increments Z, from the step before's collocation
+    polynomial (through its start and its stage values) at the new stage points, as in
+    Hairer and Wanner's RADAU5.
+
+    On the orbit of ref-8.2cc (2000 rpm, 150 bar, 40 C) the first correction from this start
+    was 1.2e-3 (median over the pitch's steps, in ln p) against 0.89 from zero, and three
+    corrections left 3.1e-7 against 3.6e-7 for four from zero, so :class:`.steady.SolverOptions`
+    takes three. Far from the orbit it overshoots more often (from the initial guess, without
+    sub-steps, more steps diverged than from zero), but those steps fall back to sub-steps,
+    which start from zero, and the step after one starts from zero too."""
+    tau = np.concatenate([[0.0], method.c])
+
+    def lagrange(j, t):
+        return np.prod([(t - tau[k]) / (tau[j] - tau[k]) for k in range(len(tau)) if k != j])
+
+    s = method.stages
+    return np.array(
+        [
+            [
+                lagrange(j + 1, 1.0 + method.c[i] * ratio) - (1.0 if j == s - 1 else 0.0)
+                for j in range(s)
+            ]
+            for i in range(s)
+        ]
+    )
 
 
 def step_sensitivity(fac: Factors, J, h, y_next):
     """dy_{n+1}/dy_n of a converged Radau step with the simplified Jacobian J (its solves
     ordered after the step's own, which gave ``y_next``: see :func:`after`)."""
-    n = J.shape[0]
-    c = jnp.asarray(fac.method.c)
-    R = after(y_next, h * c[:, None, None] * J[None])
-    X = fac.solve(R)
-    return jnp.eye(n) + X[-1]
+    return jnp.eye(J.shape[0]) + fac.last_stage_of_c(after(y_next, h * J))
 
 
 # The first uniform step is split into steps growing by factors of 2 from 1/64 of it. The state
@@ -305,7 +359,7 @@ def _substeps(
 
     M0 = jnp.eye(n) if sensitivity else jnp.zeros((0, 0))
     done0 = jnp.where(skip, h, 0.0)
-    init = (done0, 0.25 * h, y, M0, jnp.asarray(0.0), jnp.asarray(0), jnp.asarray(0.0))
+    init = (done0, SUBSTEP_START * h, y, M0, jnp.asarray(0.0), jnp.asarray(0), jnp.asarray(0.0))
     done, _, yy, M, worst, k, last = jax.lax.while_loop(cond, body, init)
     # Out of attempts: report the failure through the residual rather than a silent result.
     worst = jnp.where(done < h * (1.0 - 1e-12), jnp.maximum(last, 1e30), worst)
@@ -347,11 +401,28 @@ def integrate(
     n = y0.shape[0]
     starts = t0 + jnp.concatenate([jnp.zeros(1), jnp.cumsum(hs)[:-1]])
 
+    hs_np = step_grid(1.0, steps)
+    ratios = np.concatenate([[1.0], hs_np[1:] / hs_np[:-1]])
+    Es = jnp.asarray(np.stack([extrapolation(method, r) for r in ratios]))
+
     def body(carry, x):
-        nd, h, t = x
-        y, M = carry
-        y1, fac, J, res = radau_step(f, nd, y, h, newton, extra, tol, method, jac)
+        nd, h, t, E = x
+        y, M, Zp = carry
+        y1, fac, J, res, Z = radau_step(
+            f,
+            nd,
+            y,
+            h,
+            newton,
+            extra,
+            tol,
+            method,
+            jac,
+            start=E @ Zp,
+            stages_out=True,
+        )
         ok = (res < tol) & jnp.all(jnp.isfinite(y1))
+        Zp = jnp.where(ok, Z, 0.0)
         if sensitivity:
             S1 = step_sensitivity(fac, J, h, y1)
         if make_node is not None:
@@ -362,7 +433,7 @@ def integrate(
                 t,
                 h,
                 y_sub,
-                newton,
+                newton + 1,  # the sub-steps start from zero: one correction more
                 tol,
                 sensitivity,
                 max_attempts,
@@ -377,10 +448,11 @@ def integrate(
                 S1 = jnp.where(ok, S1, S2)
         if sensitivity:
             M = S1 @ M
-        return (y1, M), (res, y1 if samples else None, M if keep_m else None)
+        return (y1, M, Zp), (res, y1 if samples else None, M if keep_m else None)
 
     M0 = jnp.eye(n) if sensitivity else None
-    (y_end, M), (res, ys, Ms) = jax.lax.scan(body, (y0, M0), (nodes, hs, starts))
+    Z0 = jnp.zeros((method.stages, n))
+    (y_end, M, _), (res, ys, Ms) = jax.lax.scan(body, (y0, M0, Z0), (nodes, hs, starts, Es))
     if samples:
         ys = ys[len(GRADING) - 1 :]
     if keep_m:
