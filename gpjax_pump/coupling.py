@@ -164,8 +164,9 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
 
     It stops when the pitch mismatch is below the hydraulic tolerance and the eccentricity
     change below the coupling tolerance at the same evaluation, whose results are the answer.
-    Returns the eccentricities, the hydraulic and mechanical results of that evaluation, and
-    (iterations, change, hydraulic result code).
+    Returns the eccentricities, the hydraulic and mechanical results of that evaluation
+    (reduced once, after the loop, from its orbit solution and samples), and (iterations,
+    change, hydraulic result code).
     """
     S = jnp.asarray(st.shift_matrix(geo.teeth))
     hyd0 = hydraulics(pump, geo, micromotion(pump, ecc0))
@@ -193,27 +194,27 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
             stage_residual=sres,
             result=code,
         )
-        hres, mech = _results(pump, geo, hyd, op, mm, sol, st.from_log(ys, w), hopts, mopts)
         # The bearings answer the orbit after this Newton step, to first order (the samples'
         # own sensitivities carry the step along the pitch): the orbit's error is quadratic
-        # there, so G is nearly exact while the orbit is still converging.
+        # there, so G is nearly exact while the orbit is still converging. Only the bearing
+        # offsets are used (the flow enters the efficiencies alone), and the results of the
+        # evaluation itself are reduced once, after the loop, from its solution and samples.
         ys_next = ys + jnp.einsum("kij,j->ki", dys, ds)
-        mech_next = balance(pump, geo, hyd, op, st.from_log(ys_next, w), mm, hres.flow, mopts)
-        return mech_next.bearing_offset, hres, mech, ds
+        mech_next = balance(pump, geo, hyd, op, st.from_log(ys_next, w), mm, 0.0, mopts)
+        return mech_next.bearing_offset, sol, ys, ds
 
     shapes = jax.eval_shape(lambda: evaluate(ecc0, s_first, 0)[1:3])
     empty = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype), shapes)
 
     def cond(c):
-        k, _, _, change, res, code, _, _, _, _, _, _, _, _ = c
+        k, _, _, change, res, code, _, _, _, _, _, _, _, _, _ = c
         going = (change > copts.tol) | (res > hopts.tol_bar)
         return (k == 0) | ((k < copts.max_iter) & going & (code != st.NONFINITE))
 
     def body(c):
-        k, ecc, s, _, _, _, g_hist, f_hist, n_g, s_good, ds_good, lam, _, _ = c
-        g, hres, mech, ds = evaluate(ecc, s, k)
+        k, ecc, s, _, _, _, g_hist, f_hist, n_g, s_good, ds_good, lam, _, _, _ = c
+        g, sol, ys, ds = evaluate(ecc, s, k)
         f = (g - ecc).reshape(4)
-        sol = hres.solution
         finite = (sol.result != st.NONFINITE) & jnp.all(jnp.isfinite(g))
         change = jnp.where(finite, jnp.max(jnp.abs(f)), jnp.inf)
         done = finite & (change <= copts.tol) & (sol.residual <= hopts.tol_bar)
@@ -249,8 +250,9 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
             jnp.where(finite, s, s_good),
             jnp.where(finite, ds, ds_good),
             lam_new,
-            hres,
-            mech,
+            ecc,
+            sol,
+            ys,
         )
 
     hist = jnp.zeros((memory + 1, 4))
@@ -267,10 +269,15 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
         s_first,
         jnp.zeros_like(s_first),
         jnp.asarray(1.0),
+        ecc0,
         *empty,
     )
     out = jax.lax.while_loop(cond, body, init)
-    k, ecc, change, code, hres, mech = out[0], out[1], out[3], out[5], out[-2], out[-1]
+    k, ecc, change, code = out[0], out[1], out[3], out[5]
+    ecc_eval, sol, ys = out[-3:]
+    mm = micromotion(pump, ecc_eval)
+    hyd = hydraulics(pump, geo, mm)
+    hres, mech = _results(pump, geo, hyd, op, mm, sol, st.from_log(ys, w), hopts, mopts)
     return ecc, hres, mech, (k, change, code)
 
 

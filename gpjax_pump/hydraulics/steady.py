@@ -57,8 +57,10 @@ class SolverOptions(eqx.Module):
     # 1e-6 and halves the pitch cost (benchmarks/steady_state.py measures it).
     stage_tol: float = eqx.field(static=True, default=1e-4)
     # Corrections a step adds (same factorisations, blended in smoothly) when its last one is
-    # above stage_tol / 4, before a step still above stage_tol is redone in sub-steps.
-    stage_extra: int = eqx.field(static=True, default=4)
+    # above stage_tol / 4, before a step still above stage_tol is redone in sub-steps. Three
+    # since the stages start from the extrapolation: over five points of ref-8.2cc the coupled
+    # solve took 2.03 s against 2.15 s with four (2.05 s with two), orbits within 2e-4 bar.
+    stage_extra: int = eqx.field(static=True, default=3)
     warmup: int = eqx.field(static=True, default=3)
     # Stages of the Radau IIA method (integrate.RadauIIA): 3 (order 5) by default. 2 (order 3)
     # corrects two stages a step instead of three and factorises one complex matrix instead
