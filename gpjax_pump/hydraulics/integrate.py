@@ -260,7 +260,13 @@ def extrapolation(method: RadauIIA, ratio: float) -> np.ndarray:
     corrections left 3.1e-7 against 3.6e-7 for four from zero, so :class:`.steady.SolverOptions`
     takes three. Far from the orbit it overshoots more often (from the initial guess, without
     sub-steps, more steps diverged than from zero), but those steps fall back to sub-steps,
-    which start from zero, and the step after one starts from zero too."""
+    which start from zero, and the step after one starts from zero too.
+
+    :func:`integrate` weighs the start down smoothly when the step before converged slowly
+    (``EXTRAP_FULL``, ``EXTRAP_NONE``): E's rows sum to up to 91 in magnitude, so through a run
+    of slowly converging steps a difference in the last bit grew step after step, and the
+    sweep's flows differed from the single point's by 1.4e-9 to 2.7e-9 relative on the B2 map
+    (two compiled programs, rounding apart); with the weight, 1.5e-11."""
     tau = np.concatenate([[0.0], method.c])
 
     def lagrange(j, t):
@@ -276,6 +282,9 @@ def extrapolation(method: RadauIIA, ratio: float) -> np.ndarray:
             for i in range(s)
         ]
     )
+
+
+EXTRAP_FULL, EXTRAP_NONE = 1e-6, 1e-5
 
 
 def step_sensitivity(fac: Factors, J, h, y_next):
@@ -407,7 +416,14 @@ def integrate(
 
     def body(carry, x):
         nd, h, t, E = x
-        y, M, Zp = carry
+        y, M, Zp, rp = carry
+        # The extrapolation's weight falls smoothly from 1 to 0 as the step before converged
+        # more slowly (its last correction from EXTRAP_FULL to EXTRAP_NONE): a start built from
+        # a poorly converged step would carry its error on (E is large), step after step.
+        xw = (jnp.log(jnp.maximum(rp, 1e-300)) - np.log(EXTRAP_FULL)) / np.log(
+            EXTRAP_NONE / EXTRAP_FULL
+        )
+        wp = 1.0 - smoothstep(2.0 * jnp.clip(xw, 0.0, 1.0) - 1.0)
         y1, fac, J, res, Z = radau_step(
             f,
             nd,
@@ -418,11 +434,12 @@ def integrate(
             tol,
             method,
             jac,
-            start=E @ Zp,
+            start=wp * (E @ Zp),
             stages_out=True,
         )
         ok = (res < tol) & jnp.all(jnp.isfinite(y1))
         Zp = jnp.where(ok, Z, 0.0)
+        rp = jnp.where(ok, res, 1.0)
         if sensitivity:
             S1 = step_sensitivity(fac, J, h, y1)
         if make_node is not None:
@@ -448,11 +465,12 @@ def integrate(
                 S1 = jnp.where(ok, S1, S2)
         if sensitivity:
             M = S1 @ M
-        return (y1, M, Zp), (res, y1 if samples else None, M if keep_m else None)
+        return (y1, M, Zp, rp), (res, y1 if samples else None, M if keep_m else None)
 
     M0 = jnp.eye(n) if sensitivity else None
     Z0 = jnp.zeros((method.stages, n))
-    (y_end, M, _), (res, ys, Ms) = jax.lax.scan(body, (y0, M0, Z0), (nodes, hs, starts, Es))
+    init = (y0, M0, Z0, jnp.asarray(0.0))
+    (y_end, M, _, _), (res, ys, Ms) = jax.lax.scan(body, init, (nodes, hs, starts, Es))
     if samples:
         ys = ys[len(GRADING) - 1 :]
     if keep_m:

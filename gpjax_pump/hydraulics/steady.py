@@ -47,8 +47,8 @@ class SolverOptions(eqx.Module):
     steps: int = eqx.field(static=True, default=180)
     # Simplified-Newton corrections of a step's stages, from the step before's extrapolation
     # (integrate.extrapolation; four from zero gave the same residuals). Over five points of
-    # ref-8.2cc the coupled solve took 1.96 s against 2.14 s with four, the orbits within
-    # 1.2e-4 bar and the flows within 1.1e-5 (the coupling tolerance moves them by as much).
+    # ref-8.2cc the coupled solve took 1.96 s against 2.14 s with four from zero (before the
+    # extrapolation's weight), the orbits within 1.2e-4 bar and the flows within 1.1e-5.
     stage_newton: int = eqx.field(static=True, default=3)
     tol_bar: float = eqx.field(static=True, default=1e-4)
     max_iter: int = eqx.field(static=True, default=25)
