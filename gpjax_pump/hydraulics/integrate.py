@@ -170,6 +170,13 @@ SUBSTEP_START = 0.5
 BLEND_FROM = 0.25
 
 
+def log_ramp(r, lo, hi):
+    """A C1 ramp from 0 (r <= lo) to 1 (r >= hi) on the logarithm of r > 0: the smooth switch
+    on a convergence residual that spans decades."""
+    x = (jnp.log(jnp.maximum(r, 1e-300)) - np.log(lo)) / (np.log(hi) - np.log(lo))
+    return smoothstep(2.0 * x - 1.0)
+
+
 def radau_step(
     f,
     nodes,
@@ -228,9 +235,7 @@ def radau_step(
         # the flow then missed its tangent by 1 %); instead the ``extra`` corrections, a fixed
         # count, are blended in smoothly as the residual rises from a quarter of the tolerance
         # to the tolerance. Steps below that take exactly ``newton`` and skip the loop.
-        lo = BLEND_FROM * tol
-        x = (jnp.log(jnp.maximum(res, 1e-300)) - np.log(lo)) / (np.log(tol) - np.log(lo))
-        w = jnp.where(jnp.isfinite(res), smoothstep(2.0 * x - 1.0), 1.0)
+        w = jnp.where(jnp.isfinite(res), log_ramp(res, BLEND_FROM * tol, tol), 1.0)
 
         def more(c):
             _, _, k = c
@@ -420,10 +425,7 @@ def integrate(
         # The extrapolation's weight falls smoothly from 1 to 0 as the step before converged
         # more slowly (its last correction from EXTRAP_FULL to EXTRAP_NONE): a start built from
         # a poorly converged step would carry its error on (E is large), step after step.
-        xw = (jnp.log(jnp.maximum(rp, 1e-300)) - np.log(EXTRAP_FULL)) / np.log(
-            EXTRAP_NONE / EXTRAP_FULL
-        )
-        wp = 1.0 - smoothstep(2.0 * jnp.clip(xw, 0.0, 1.0) - 1.0)
+        wp = 1.0 - log_ramp(rp, EXTRAP_FULL, EXTRAP_NONE)
         y1, fac, J, res, Z = radau_step(
             f,
             nd,
