@@ -160,7 +160,9 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     instead of a periodic solve (two or three pitches) for each. (Measured on ref-8.2cc: 5-10
     iterations over 500-3500 rpm, 20-280 bar, 20-100 C, and 5-8 over the 60-point B2 map;
     at 2000 rpm 150 bar 40 C 7 iterations and 8 pitches in all, against 6 and 9 after three
-    relaxation pitches, where a periodic solve per evaluation of G integrated 16.)
+    relaxation pitches, where a periodic solve per evaluation of G integrated 16. Since the
+    orbit's Newton step is limited per component (:func:`.hydraulics.steady.newton_step`),
+    the B2 map takes 346 iterations, 5-7 a point, against 374.)
 
     It stops when the pitch mismatch is below the hydraulic tolerance and the eccentricity
     change below the coupling tolerance at the same evaluation, whose results are the answer.

@@ -157,3 +157,24 @@ def test_monodromy_of_a_linear_system_against_the_matrix_exponential(stages):
     )(jnp.ones(5))
     tol = 1e-9 if stages == 3 else 5e-6  # measured 1.2e-11 and 4.0e-7; the entries reach 0.24
     np.testing.assert_allclose(np.asarray(M), expm(L * span), rtol=0, atol=tol)
+
+
+def test_newton_step_is_limited_per_component():
+    """The orbit's Newton step solves (M - S) ds = -R exactly where every component is within
+    +-3 (ln p), and a component beyond is held at the limit without shrinking the others
+    (checked against numpy's solve)."""
+    from gpjax_pump.hydraulics import steady as st
+
+    rng = np.random.default_rng(3)
+    z = 4
+    S = st.shift_matrix(z)
+    M = 0.3 * rng.standard_normal((2 * z + 2, 2 * z + 2))
+    full = rng.uniform(-0.5, 0.5, 2 * z + 2)
+    full[2] = 9.0  # one volume asks for far more than the others
+    R = -(M - S) @ full
+    ds = np.asarray(st.newton_step(jnp.asarray(M), jnp.asarray(S), jnp.asarray(R)))
+    exact = np.linalg.solve(M - S, -R)
+    assert np.allclose(exact, full, atol=1e-12)
+    assert ds[2] == pytest.approx(3.0)
+    others = np.arange(2 * z + 2) != 2
+    assert np.allclose(ds[others], exact[others], atol=1e-12)

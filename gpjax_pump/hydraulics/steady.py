@@ -260,10 +260,18 @@ def residual_bar(s, R):
 
 def newton_step(M, S, R):
     """The Newton correction of the log state from the monodromy ``M`` and the residual ``R``,
-    limited to a factor e^1.5 on any absolute pressure; a relaxation pitch (S^T R) where the
-    linear solve fails."""
+    each component limited to +-3 (a factor e^3 on that volume's absolute pressure); a
+    relaxation pitch (S^T R) where the linear solve fails.
+
+    Per component, not by scaling the whole step: far from the orbit one cavitating chamber
+    asks for the largest correction, and scaling the step down to it held every other volume
+    back too. Over the 60 points of the B2 map the coupled solve took 346 coupling iterations
+    against 374 with the whole step scaled to a largest component of 1.5 (355 clipped at
+    1.5), and 91 567 step-equivalents of integration (steps plus sub-step attempts) against
+    97 855, the answers within their tolerances (flows 3.1e-5 relative apart).
+    """
     ds = jnp.linalg.solve(M - S, -R)
-    ds = ds / jnp.maximum(1.0, jnp.max(jnp.abs(ds)) / 1.5)
+    ds = jnp.clip(ds, -3.0, 3.0)
     return jnp.where(jnp.all(jnp.isfinite(ds)), ds, S.T @ R)
 
 
