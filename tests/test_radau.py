@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from gpjax_pump.hydraulics import integrate as ig
+from gpjax_pump.hydraulics import steady as st
 
 K = np.array([20.0, 1.0])
 H = 0.018
@@ -162,9 +163,7 @@ def test_monodromy_of_a_linear_system_against_the_matrix_exponential(stages):
 def test_newton_step_is_limited_per_component():
     """The orbit's Newton step solves (M - S) ds = -R exactly where every component is within
     +-3 (ln p), and a component beyond is held at the limit without shrinking the others
-    (checked against numpy's solve)."""
-    from gpjax_pump.hydraulics import steady as st
-
+    (checked against numpy's solve); a singular system falls back to the relaxation step."""
     rng = np.random.default_rng(3)
     z = 4
     S = st.shift_matrix(z)
@@ -175,6 +174,15 @@ def test_newton_step_is_limited_per_component():
     ds = np.asarray(st.newton_step(jnp.asarray(M), jnp.asarray(S), jnp.asarray(R)))
     exact = np.linalg.solve(M - S, -R)
     assert np.allclose(exact, full, atol=1e-12)
-    assert ds[2] == pytest.approx(3.0)
+    assert ds[2] == pytest.approx(st.NEWTON_STEP_LIMIT)
     others = np.arange(2 * z + 2) != 2
     assert np.allclose(ds[others], exact[others], atol=1e-12)
+    # Rank-deficient M - S whose LU solve gives +-inf only (no NaN): not a step of +-3.
+    D = np.eye(2 * z + 2)
+    D[:2, :2] = [[1.0, 2.0], [2.0, 4.0]]
+    R = np.zeros(2 * z + 2)
+    R[:2] = [-1.0, -3.0]
+    bad = np.asarray(jnp.linalg.solve(jnp.asarray(D), -jnp.asarray(R)))
+    assert np.all(np.isinf(bad[:2]))
+    ds = np.asarray(st.newton_step(jnp.asarray(S + D), jnp.asarray(S), jnp.asarray(R)))
+    np.testing.assert_allclose(ds, S.T @ R)

@@ -258,6 +258,10 @@ def residual_bar(s, R):
     return jnp.max(jnp.abs(R) * u.P_ATM * jnp.exp(s)) / u.BAR
 
 
+# The largest correction of one volume's log state in a Newton step (a factor e^3).
+NEWTON_STEP_LIMIT = 3.0
+
+
 def newton_step(M, S, R):
     """The Newton correction of the log state from the monodromy ``M`` and the residual ``R``,
     each component limited to +-3 (a factor e^3 on that volume's absolute pressure); a
@@ -271,8 +275,10 @@ def newton_step(M, S, R):
     97 855, the answers within their tolerances (flows 3.1e-5 relative apart).
     """
     ds = jnp.linalg.solve(M - S, -R)
-    ds = jnp.clip(ds, -3.0, 3.0)
-    return jnp.where(jnp.all(jnp.isfinite(ds)), ds, S.T @ R)
+    # Finite before the limit: a singular solve can give +-inf alone, which clipping would
+    # hide as a step of +-3.
+    ok = jnp.all(jnp.isfinite(ds))
+    return jnp.where(ok, jnp.clip(ds, -NEWTON_STEP_LIMIT, NEWTON_STEP_LIMIT), S.T @ R)
 
 
 def relax(hyd: Hydraulics, op: OperatingPoint, opts: SolverOptions, s, pitches):
