@@ -495,12 +495,16 @@ class Hydraulics(eqx.Module):
     def rhs_node(self, nd: Node, p_bar, op: OperatingPoint, fluid=None):
         """dp/dphi in bar/rad at one node, for pressures in bar."""
         fluid = self.oil.at(op.temperature) if fluid is None else fluid
-        z = self.teeth
         p = p_bar * u.BAR
-        m_o, m_l = self._mass_flows(nd, p, op, fluid)
-        net = _net_inflow(m_o, m_l, z)
+        m = self._mass_flows(nd, p, op, fluid)
         rho, k = fluid.density_and_bulk_modulus(p)
-        return k / (rho * nd.volume) * (net / op.speed - rho * nd.dvolume) / u.BAR
+        return k / (rho * nd.volume) * self._bracket(nd, m, rho, op) / u.BAR
+
+    def _bracket(self, nd: Node, m, rho, op: OperatingPoint):
+        """net inflow / omega - rho dV/dphi (kg/rad) of every volume, from the paths' mass
+        flows ``m`` (orifice, laminar): the chamber equation's bracket, which
+        :meth:`rhs_node` and :meth:`rhs_jacobian` both scale by k / (rho V)."""
+        return _net_inflow(*m, self.teeth) / op.speed - rho * nd.dvolume
 
     def rhs_jacobian(self, nd: Node, x, op: OperatingPoint, fluid, p_of, scale):
         """(f, df/dx) at one node and state ``x`` of the chamber equations written as
@@ -535,7 +539,7 @@ class Hydraulics(eqx.Module):
         vals = jnp.concatenate([va, vb, va, vb]) * sign
         n = x.shape[0]
         j_net = jnp.zeros(n * n + 1, p.dtype).at[rows_cols].add(vals)[:-1].reshape(n, n)
-        balance = _net_inflow(*m, z) / op.speed - rho * nd.dvolume
+        balance = self._bracket(nd, m, rho, op)
         jac = (c / op.speed)[:, None] * j_net * dp[None, :]
         return c * balance, jac + jnp.diag(dc * balance - c * drho * nd.dvolume)
 
