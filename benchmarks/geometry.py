@@ -1,10 +1,10 @@
-"""The geometry issue's speed figure: building all tables of a pump, after compilation.
+"""The geometry build's speed figure: building all tables of a pump, after compilation.
 
     .venv/bin/python benchmarks/geometry.py [--repeats N]
 
 For each reference pump: :func:`gpjax_pump.geometry.build.build_geometry` once to compile (or
 to load the compiled build from the persistent cache, when one is on), then ``N`` timed builds
-(median reported; the issue asks for under 5 s on this 2-core machine). The displacement of
+(median reported; the target is under 5 s on a 2-core CPU). The displacement of
 every build is checked against the first, so the timed builds did the same work.
 
 Progress goes to stderr; the last line of stdout is the JSON (also written to

@@ -31,7 +31,7 @@ from _record import write_record
 import gpjax_pump
 from gpjax_pump.hydraulics import integrate as ig
 from gpjax_pump.hydraulics import steady as st
-from gpjax_pump.simulate import build_model, operating_point
+from gpjax_pump.solver import build_model, operating_point
 
 
 def _min_seconds(fn, *args, repeats=5):

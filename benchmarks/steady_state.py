@@ -4,11 +4,11 @@
 
 In one process, for ref-8.2cc at a few operating points:
 
-- **ours**: ``gpjax_pump.simulate.solve_hydraulics`` (Newton shooting on the pitch map with our
+- **ours**: ``gpjax_pump.solver.solve_hydraulics`` (Newton shooting on the pitch map with our
   fixed-grid Radau IIA, plus the pitch of samples that gives the flow, the gears held at the
   bushing micromotion), median wall time of several calls after compilation; the baselines
   solve this same problem. ``b1_hydraulic_seconds`` is its median over the points.
-- **B1**: ``gpjax_pump.simulate.solve``, the whole job of the guide's B1: pressures, flow,
+- **B1**: ``gpjax_pump.solver.solve``, the whole job of the guide's B1: pressures, flow,
   torque and the journal-bearing eccentricities coupled to the gaps (the eccentricity fixed
   point, each iteration a warm-started periodic solve). ``b1_seconds`` is its median.
 - **baseline 1, scipy**: ``solve_ivp`` LSODA and BDF on the same jitted right-hand side (in the
@@ -51,7 +51,7 @@ import gpjax_pump
 from gpjax_pump import units as u
 from gpjax_pump.hydraulics import steady as st
 from gpjax_pump.hydraulics import transient as tr
-from gpjax_pump.simulate import build_model, operating_point, solve, solve_hydraulics
+from gpjax_pump.solver import build_model, operating_point, solve, solve_hydraulics
 
 TOL_BAR = 1e-4  # the periodic solve's own tolerance (pump.numerics.newton_tol)
 REF_TOL_BAR = 1e-5

@@ -3,10 +3,10 @@
     .venv/bin/python benchmarks/sweep.py [--quick] [--vmap] [--b2-only | --b4-only]
 
 - **B2** (in this process): the 60-point map of ref-8.2cc (1000..3500 rpm step 500 x 50..250 bar
-  step 50 x 30, 60 degC) solved by :func:`gpjax_pump.sweep.sweep` (one chunk over the
+  step 50 x 30, 60 degC) solved by :func:`gpjax_pump.maps.sweep` (one chunk over the
   devices, batched the sweep's default way, ``batch="auto"``, and with ``--quick`` or
   ``--vmap`` also vmapped) against a Python loop over the jitted single-point
-  :func:`gpjax_pump.simulate.solve`, each timed after its compilation (a first call of the
+  :func:`gpjax_pump.solver.solve`, each timed after its compilation (a first call of the
   same shape, not timed). The tables are compared (max relative differences of flow and torque).
   ``--quick``: 2 x 2 x 1 points. The full map is vmapped only with ``--vmap``: on this CPU that
   leg took 5.09 s a point against 1.09 s for map (the last run with it, before the coupled
@@ -45,8 +45,8 @@ import numpy as np
 from _record import write_record
 
 import gpjax_pump
-from gpjax_pump import simulate as sim
-from gpjax_pump.sweep import flatten_row, grid_points, sweep
+from gpjax_pump import solver as sim
+from gpjax_pump.maps import flatten_row, grid_points, sweep
 
 PUMP = "ref-8.2cc"
 FULL_GRID = ([1000, 1500, 2000, 2500, 3000, 3500], [50, 100, 150, 200, 250], [30, 60])

@@ -1,4 +1,4 @@
-"""Recovery case of issue #7: fit three leakage parameters of ref-8.2cc to synthetic bench data.
+"""Recovery case: fit three leakage parameters of ref-8.2cc to synthetic bench data.
 
     .venv/bin/python calibration/recover_8p2cc.py [--quick] [--noise default|none] [--seed N]
         [--targets flow,torque] [--ftol F] [--max-steps N] [--multistart N] [--bench FILE]
@@ -35,7 +35,7 @@ import jax
 import numpy as np
 
 import gpjax_pump  # noqa: F401  (float64)
-from gpjax_pump import calibrate as cal
+from gpjax_pump import calibration as cal
 from gpjax_pump.bench import THESIS_BENCH_UNCERTAINTY, load_performance_csv
 from gpjax_pump.bench.synth import synthesize, write_synthetic
 from gpjax_pump.cli.common import to_jsonable

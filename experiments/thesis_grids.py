@@ -25,9 +25,9 @@ import sys
 from pathlib import Path
 
 import gpjax_pump
-from gpjax_pump._cache import enable_compilation_cache
+from gpjax_pump.cache import enable_compilation_cache
+from gpjax_pump.maps import sweep
 from gpjax_pump.plots.sweep import sweep_figures
-from gpjax_pump.sweep import sweep
 
 GRIDS = {
     "ref-8.2cc": ([1000, 1500, 2000, 2500, 3000, 3500], [50, 100, 150, 200, 250]),

@@ -1,14 +1,49 @@
 """gpjax_pump: a differentiable JAX lumped-parameter model of external spur-gear pumps.
 
 Importing the package enables float64 in JAX (see :mod:`gpjax_pump._config`). The public API is
-what this module re-exports; everything else is internal and may change.
+what this module lists in ``__all__``; everything else may change. In the order a study uses it:
+
+- the pump as data: :func:`load_pump` (a named reference pump or a TOML file), :func:`list_pumps`,
+  :func:`export_pump`, :func:`dump_pump`, :func:`validate`, :func:`summarize`, :class:`Pump`;
+- the oil: :func:`iso_vg46`, :class:`Oil`;
+- one operating point: :func:`build_model`, :func:`operating_point`, :func:`solve` (jitted,
+  batched, differentiable), :func:`simulate` (inputs checked first), :func:`to_engineering`;
+- a map: :func:`sweep`;
+- bench data and calibration: :func:`load_performance_csv`, :func:`load_ripple_csv`,
+  :func:`write_performance_csv`, :func:`calibrate`;
+- compiled programs kept between processes: :func:`enable_compilation_cache`;
+- bad input raises an :class:`InputError` (:class:`PumpFileError`, :class:`BenchFileError`) that
+  names the key, file, row or column.
+
+The modules behind them, left to right along the pipeline: :mod:`.pump`, :mod:`.fluid`,
+:mod:`.geometry`, :mod:`.hydraulics`, :mod:`.mechanics`, :mod:`.bearings`, :mod:`.coupling`,
+:mod:`.solver`, :mod:`.maps`, :mod:`.bench`, :mod:`.calibration`; the command line in
+:mod:`.cli` uses only what is listed here and in those modules' own ``__all__``.
 """
 
 from . import _config as _config  # noqa: F401  (enables x64 before anything else)
+from ._version import __version__ as __version__
 from .bearings import JournalBearing as JournalBearing
+from .bench import BenchFileError as BenchFileError
+from .bench import PerformanceData as PerformanceData
+from .bench import RippleData as RippleData
+from .bench import load_performance_csv as load_performance_csv
+from .bench import load_ripple_csv as load_ripple_csv
+from .bench import write_performance_csv as write_performance_csv
+from .bench import write_ripple_csv as write_ripple_csv
+from .cache import enable_compilation_cache as enable_compilation_cache
+from .calibration import CalibrationResult as CalibrationResult
+from .calibration import calibrate as calibrate
+from .coupling import PumpResult as PumpResult
+from .edges import InputError as InputError
 from .fluid import Oil as Oil
 from .fluid import iso_vg46 as iso_vg46
 from .fluid import oil_from_spec as oil_from_spec
+from .geometry.build import Geometry as Geometry
+from .geometry.build import build_geometry as build_geometry
+from .hydraulics.model import OperatingPoint as OperatingPoint
+from .maps import SweepResult as SweepResult
+from .maps import sweep as sweep
 from .pump.errors import PumpFileError as PumpFileError
 from .pump.loader import dump_pump as dump_pump
 from .pump.loader import export_pump as export_pump
@@ -18,6 +53,54 @@ from .pump.model import Pump as Pump
 from .pump.model import build_pump as build_pump
 from .pump.model import get_value as get_value
 from .pump.model import set_si as set_si
+from .pump.validation import summarize as summarize
 from .pump.validation import validate as validate
+from .solver import Model as Model
+from .solver import build_model as build_model
+from .solver import operating_point as operating_point
+from .solver import simulate as simulate
+from .solver import solve as solve
+from .solver import solve_hydraulics as solve_hydraulics
+from .solver import to_engineering as to_engineering
 
-__version__ = "0.1.0"
+__all__ = [
+    "BenchFileError",
+    "CalibrationResult",
+    "Geometry",
+    "InputError",
+    "JournalBearing",
+    "Model",
+    "Oil",
+    "OperatingPoint",
+    "PerformanceData",
+    "Pump",
+    "PumpFileError",
+    "PumpResult",
+    "RippleData",
+    "SweepResult",
+    "build_geometry",
+    "build_model",
+    "build_pump",
+    "calibrate",
+    "dump_pump",
+    "enable_compilation_cache",
+    "export_pump",
+    "get_value",
+    "iso_vg46",
+    "list_pumps",
+    "load_performance_csv",
+    "load_pump",
+    "load_ripple_csv",
+    "oil_from_spec",
+    "operating_point",
+    "set_si",
+    "simulate",
+    "solve",
+    "solve_hydraulics",
+    "summarize",
+    "sweep",
+    "to_engineering",
+    "validate",
+    "write_performance_csv",
+    "write_ripple_csv",
+]

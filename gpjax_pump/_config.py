@@ -24,7 +24,7 @@ library and is left alone.
 And it gives JAX one CPU device per core this process may run on (``jax_num_cpu_devices``;
 ``GPJAX_PUMP_CPU_DEVICES=N`` chooses N), unless ``XLA_FLAGS`` already forces a host device
 count or ``JAX_NUM_CPU_DEVICES`` is set. One solve runs on one device, single-threaded (the
-flags above), so a map sharded over the devices (:func:`gpjax_pump.sweep.sweep`) runs its
+flags above), so a map sharded over the devices (:func:`gpjax_pump.maps.sweep`) runs its
 points on every core: 12 points of the sweep benchmark's grid (1000/2000/3500 rpm x 50/250
 bar x 30/60 C) took 4.0 s on two devices against 8.3 s on one (this 2-core machine otherwise
 idle, one process each). Arrays and single

@@ -149,6 +149,8 @@ __all__ = [
     "load_capacity",
     "sommerfeld_number",
     "eccentricity_from_load",
+    "log_load_number_of_logit",
+    "newton_logit",
     "friction_torque",
     "petroff_torque",
     "solve",
@@ -347,7 +349,13 @@ def _attitude(eps, log_q, model, film):
     return jnp.arctan2(math.pi * g, denom * eps)
 
 
-def _log_f_of_logit(u, ld, model, film, corr):
+def log_load_number_of_logit(u, ld, model, film, corr):
+    """log f(eps, L/D) at eps = sigmoid(u), the function the eccentricity solve inverts.
+
+    ``ld`` is L/D; ``model``, ``film`` and ``corr`` (the finite-length correction) are a
+    bearing's static settings. Written in u so that both ends stay exact: log eps as
+    ``log_sigmoid(u)``, 1 - eps as ``log_sigmoid(-u)``.
+    """
     eps = jax.nn.sigmoid(u)
     log_q = jax.nn.log_sigmoid(-u)
     return jax.nn.log_sigmoid(u) + _log_r(eps, log_q, ld, model, film, corr)
@@ -406,18 +414,27 @@ def sommerfeld_number(W, omega, mu, bearing: JournalBearing) -> Array:
 
 
 @functools.partial(jax.jit, static_argnums=(2, 3, 4), static_argnames=("iterations", "history"))
-def _newton_logit(log_t, ld, model, film, corr, iterations=NEWTON_ITERATIONS, history=False):
-    """Bracketed Newton for log f(sigmoid(u)) = log_t on [_U_LO, _U_HI] (fixed iteration count)."""
+def newton_logit(log_t, ld, model, film, corr, iterations=NEWTON_ITERATIONS, history=False):
+    """The logit u = log(eps / (1 - eps)) with :func:`log_load_number_of_logit` = ``log_t``.
+
+    A bracketed Newton iteration, ``iterations`` steps whatever the convergence, on u in
+    [-800, 745] (eps from e^-800 up to 1 - e^-745), started where the governing asymptote of
+    log f crosses ``log_t`` (module docstring). Arguments as for
+    :func:`log_load_number_of_logit`, broadcast together; with ``history`` it returns every
+    iterate, shape ``(iterations, ...)``, instead of the last. Its derivatives would follow the
+    iterations; :func:`eccentricity_from_load` and :func:`solve` take theirs from the implicit
+    function theorem instead.
+    """
     log_t, ld = jnp.broadcast_arrays(_as_float(log_t), _as_float(ld))
 
     def g(u):
-        return _log_f_of_logit(u, ld, model, film, corr) - log_t
+        return log_load_number_of_logit(u, ld, model, film, corr) - log_t
 
     # starting point: where the two straight asymptotes of log f(u) cross log_t
     u_small = log_t - _log_r(jnp.zeros_like(ld), jnp.zeros_like(ld), ld, model, film, corr)
     k = _K_ASYMPTOTE[(model, film)]
     u_ref = jnp.full_like(ld, _U_REF)
-    u_large = u_ref + (log_t - _log_f_of_logit(u_ref, ld, model, film, corr)) / k
+    u_large = u_ref + (log_t - log_load_number_of_logit(u_ref, ld, model, film, corr)) / k
     u_small = jnp.clip(u_small, _U_LO, _U_HI)
     u_large = jnp.clip(u_large, _U_LO, _U_HI)
     # log f follows the lower of the two lines for k <= 1 and the upper one for k > 1
@@ -451,7 +468,7 @@ def _newton_logit(log_t, ld, model, film, corr, iterations=NEWTON_ITERATIONS, hi
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(2, 3, 4))
 def _solve_logit(log_t, ld, model, film, corr):
-    return _newton_logit(log_t, ld, model, film, corr)
+    return newton_logit(log_t, ld, model, film, corr)
 
 
 @_solve_logit.defjvp
@@ -460,9 +477,9 @@ def _solve_logit_jvp(model, film, corr, primals, tangents):
     dlog_t, dld = tangents
     u = _solve_logit(log_t, ld, model, film, corr)  # no stop_gradient: higher orders need it
     _, dfdu = jax.jvp(
-        lambda uu: _log_f_of_logit(uu, ld, model, film, corr), (u,), (jnp.ones_like(u),)
+        lambda uu: log_load_number_of_logit(uu, ld, model, film, corr), (u,), (jnp.ones_like(u),)
     )
-    _, dfdld = jax.jvp(lambda ll: _log_f_of_logit(u, ll, model, film, corr), (ld,), (dld,))
+    _, dfdld = jax.jvp(lambda ll: log_load_number_of_logit(u, ll, model, film, corr), (ld,), (dld,))
     return u, (dlog_t - dfdld) / dfdu
 
 

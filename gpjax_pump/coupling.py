@@ -54,8 +54,8 @@ class CouplingOptions(eqx.Module):
     tol: float = eqx.field(static=True, default=1e-8)  # m, on the largest component change
     max_iter: int = eqx.field(static=True, default=30)
     # Relaxation pitches from the initial guess before the joint loop. One is enough: the
-    # first eccentricity step moves the orbit by ~10 bar whatever the orbit's state, so the
-    # periodic solve's three (which bring the guess's mismatch to ~0.03 bar) were wasted.
+    # first eccentricity step moves the orbit by ~10 bar whatever the orbit's state, so more
+    # (the periodic solve's three bring the guess's mismatch to ~0.03 bar) would be wasted.
     warmup: int = eqx.field(static=True, default=1)
 
 
@@ -156,13 +156,10 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     carried along that step (by their own sensitivities) the forces on the corrected orbit and
     so the bearings' answer G(e), and Anderson mixing the next eccentricities. The orbit's
     error after a Newton step is quadratic, so G is nearly exact while the orbit converges,
-    and the loop takes about as many pitches as the bearings' fixed point needs iterations,
-    instead of a periodic solve (two or three pitches) for each. (Measured on ref-8.2cc: 5-10
-    iterations over 500-3500 rpm, 20-280 bar, 20-100 C, and 5-8 over the 60-point B2 map;
-    at 2000 rpm 150 bar 40 C 7 iterations and 8 pitches in all, against 6 and 9 after three
-    relaxation pitches, where a periodic solve per evaluation of G integrated 16. Since the
-    orbit's Newton step is limited per component (:func:`.hydraulics.steady.newton_step`),
-    the B2 map takes 346 iterations, 5-7 a point, against 374.)
+    and the loop takes about as many pitches as the bearings' fixed point needs iterations
+    (five to ten on the reference pumps), instead of a periodic solve (two or three pitches)
+    for each; ``benchmarks/steady_state.py`` (B1) and ``benchmarks/sweep.py`` (B2) report the
+    iterations and the time.
 
     It stops when the pitch mismatch is below the hydraulic tolerance and the eccentricity
     change below the coupling tolerance at the same evaluation, whose results are the answer.
@@ -303,8 +300,8 @@ def _coupled_jvp(primals, tangents):
     orbit's ds_x = (S - M)^-1 dP_x, the samples' dY_x + Y ds_x, and from them, forward through
     the results and the force balance, dG_x and every output's tangent. The four unit
     eccentricities give J = dG/de (once, whatever the parameters' tangents), and
-    de = (I - J)^-1 dG_theta. The solve is not run again at the answer (the tangent before
-    this took a Newton pass there, then a pitch of samples, and differentiated both).
+    de = (I - J)^-1 dG_theta. The solve is not run again at the answer: one pitch with its
+    monodromy and samples is all the tangent integrates beyond the forward passes.
     """
     pump, geo, op, ecc0, hopts, mopts, copts = primals
     out = _coupled(pump, geo, op, ecc0, hopts, mopts, copts)

@@ -26,7 +26,7 @@ from pathlib import Path
 import equinox as eqx
 import jax
 
-from ._cache import store_pickle
+from .cache import store_pickle
 
 __all__ = ["cached_call", "export_key"]
 
@@ -63,7 +63,7 @@ def export_key(name: str, args) -> str:
 
 
 def _key(name, leaves, treedef, static) -> str:
-    from . import __version__
+    from ._version import __version__
 
     h = hashlib.sha256()
     h.update(name.encode())

@@ -1,9 +1,9 @@
 """Performance maps: the steady state over a grid of speed x delivery pressure x temperature.
 
 :func:`sweep` builds the pump's model once, checks the whole grid before any work, and solves it
-in equal chunks through :func:`gpjax_pump.simulate.solve` (the same jitted function a single
+in equal chunks through :func:`gpjax_pump.solver.solve` (the same jitted function a single
 point uses, batched over the chunk: vmapped on an accelerator, mapped point by point inside the
-compiled program on a CPU, see :func:`gpjax_pump.simulate.batch_mode`), each chunk sharded
+compiled program on a CPU, see :func:`gpjax_pump.solver.batch_mode`), each chunk sharded
 across ``jax.devices()``. Every chunk has
 the same shape, so the solve compiles once: the last one is padded by repeating a point, and
 the padding is dropped. Each point becomes one flat row of engineering values
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import itertools
 import math
 import os
@@ -38,13 +39,15 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from . import simulate as sim
+from . import solver as sim
+from .edges import atomic_write_text, split_unit
 from .exported import cached_call
 
 __all__ = [
     "DEFAULT_CHUNK_PER_DEVICE",
     "OPERATING_POINT_COLUMNS",
     "SweepResult",
+    "check_finite",
     "flatten_row",
     "grid_points",
     "sweep",
@@ -57,45 +60,14 @@ DEFAULT_CHUNK_PER_DEVICE = 64
 
 OPERATING_POINT_COLUMNS = ("speed_rpm", "p_suction_bar", "p_delivery_bar", "T_oil_degC")
 
-# Unit suffixes a nested key may carry; in a flat column the unit moves to the end
-# (``gear_force_N: {driving: {x}}`` -> ``gear_force_driving_x_N``).
-UNIT_SUFFIXES = (
-    "lpm",
-    "bar",
-    "Pa",
-    "Nm",
-    "N",
-    "kW",
-    "W",
-    "rpm",
-    "degC",
-    "K",
-    "mm",
-    "um",
-    "m",
-    "s",
-    "cc",
-    "deg",
-    "rad",
-    "pct",
-    "J",
-    "Hz",
-)
-
-
-def _split_unit(key: str) -> tuple[str, str | None]:
-    stem, sep, tail = key.rpartition("_")
-    if sep and stem and tail in UNIT_SUFFIXES:
-        return stem, tail
-    return key, None
-
 
 def flatten_row(values: Mapping) -> dict:
     """One flat ``{column: scalar}`` from a nested dict of engineering values.
 
-    A nested mapping's key names the stem, and its unit suffix (if any) moves to the end of
-    every column under it; lists become indexed columns. Works for any depth, so keys added to
-    :func:`~gpjax_pump.simulate.to_engineering` appear as columns without a change here.
+    A nested mapping's key names the stem, and its unit suffix (if any, one of
+    :data:`gpjax_pump.edges.units.REPORT_SUFFIXES`) moves to the end of every column under it;
+    lists become indexed columns. Works for any depth, so keys added to
+    :func:`~gpjax_pump.solver.to_engineering` appear as columns without a change here.
     """
     out: dict = {}
 
@@ -104,7 +76,7 @@ def flatten_row(values: Mapping) -> dict:
             for k, v in node.items():
                 k = str(k)
                 if isinstance(v, Mapping | list | tuple):
-                    stem, own = _split_unit(k) if unit is None else (k, None)
+                    stem, own = split_unit(k) if unit is None else (k, None)
                     walk(v, stems + (stem,), own or unit)
                 else:
                     walk(v, stems + (k,), unit)
@@ -188,19 +160,12 @@ class SweepResult:
     def to_csv(self, path) -> Path:
         """Write the tidy table (one row per point); non-finite numbers as empty cells. The
         file appears whole or not at all."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        try:
-            with open(tmp, "w", newline="", encoding="utf-8") as fh:
-                w = csv.writer(fh)
-                w.writerow(self.columns)
-                for r in self.rows:
-                    w.writerow([_csv_cell(r.get(c)) for c in self.columns])
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-        return path
+        buf = io.StringIO(newline="")
+        w = csv.writer(buf)
+        w.writerow(self.columns)
+        for r in self.rows:
+            w.writerow([_csv_cell(r.get(c)) for c in self.columns])
+        return atomic_write_text(Path(path), buf.getvalue())
 
     def summary(self) -> dict:
         """Grid, counts and times as a JSON-ready dict (no rows)."""
@@ -230,8 +195,10 @@ def _csv_cell(v):
     return v
 
 
-def _check_finite(row: dict) -> dict:
-    """A converged row with a non-finite number is a failed point, and says which."""
+def check_finite(row: dict) -> dict:
+    """``row``, or where it is converged but holds a non-finite number (outside the operating
+    point columns), a copy marked failed (``converged = False``) whose ``result`` names the
+    first such column."""
     if not row.get("converged", False):
         return row
     bad = [
@@ -388,7 +355,7 @@ def sweep(
             delivery pressures gauge, in bar; temperatures in degC. The points run speed
             outermost, then pressure, then temperature.
         p_suction_bar: suction pressure (gauge, bar), the same at every point.
-        model: a model of ``pump`` already built (:func:`gpjax_pump.simulate.build_model`).
+        model: a model of ``pump`` already built (:func:`gpjax_pump.solver.build_model`).
         chunk_size: points solved together (rounded up to a multiple of the device count);
             default all of them up to :data:`DEFAULT_CHUNK_PER_DEVICE` per device.
         progress: None or True for a progress bar on stderr, False for none, or a callable
@@ -397,7 +364,7 @@ def sweep(
             ``jax.distributed``).
         source: how to name the pump in the result (default its name).
         geometry: the pump's built geometry, when ``model`` is not given (default: built here).
-        batch: how a device solves its points (:func:`gpjax_pump.simulate.batch_mode`):
+        batch: how a device solves its points (:func:`gpjax_pump.solver.batch_mode`):
             ``"vmap"`` vectorised, ``"map"`` one after the other in the compiled program,
             ``"auto"`` map on a CPU and vmap on an accelerator.
         programs: a folder that keeps the compiled solve of a single-device sweep between
@@ -464,7 +431,7 @@ def sweep(
                 for k, v in flatten_row(sim.to_engineering(one)).items():
                     if k not in row:
                         row[k] = v
-                rows.append(_check_finite(row))
+                rows.append(check_finite(row))
             chunk_seconds.append(time.perf_counter() - t)
             advance(len(rows), c, chunk_seconds[-1])
     finally:

@@ -13,13 +13,12 @@ autodiff).
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
 from . import coupling as cp
+from .edges import Quantity
 from .geometry.build import Geometry, build_geometry
 from .hydraulics import steady as st
 from .hydraulics.model import (
@@ -44,6 +43,8 @@ __all__ = [
     "batch_mode",
     "build_model",
     "check_operating_point",
+    "forward",
+    "model_outputs",
     "operating_point",
     "simulate",
     "solve",
@@ -53,11 +54,14 @@ __all__ = [
 
 # Limits of an operating point a user may ask for (engineering units). They bound the model's
 # validity, not any pump's rating: outside them the oil laws or the lumped model do not hold.
-LIMITS = {
-    "speed_rpm": (0.0, 20_000.0),
-    "p_delivery_bar": (-1.0, 1000.0),
-    "p_suction_bar": (-0.95, 100.0),
-    "temperature_degC": (-20.0, 150.0),
+LIMITS: dict[str, Quantity] = {
+    q.name: q
+    for q in (
+        Quantity("speed_rpm", "rpm", low=0.0, high=20_000.0, low_open=True),
+        Quantity("p_delivery_bar", "bar", low=-1.0, high=1000.0),
+        Quantity("p_suction_bar", "bar", low=-0.95, high=100.0),
+        Quantity("temperature_degC", "degC", low=-20.0, high=150.0),
+    )
 }
 
 
@@ -188,18 +192,15 @@ def check_operating_point(
     }
     problems = []
     for key, v in values.items():
-        lo, hi = LIMITS[key]
+        q = LIMITS[key]
         for x in jnp.ravel(jnp.asarray(v, dtype=float)).tolist():
-            ok = math.isfinite(x) and (lo < x if key == "speed_rpm" else lo <= x) and x <= hi
-            if not ok:
-                lb = "(" if key == "speed_rpm" else "["
-                allowed = f"a number in {lb}{lo:g}, {hi:g}]"
+            if not q.in_range(x):
                 problems.append(
                     PumpFileError(
-                        f"operating point: {key} = {x!r} is outside {allowed}",
+                        f"operating point: {key} = {x!r} is outside {q.interval()} {q.text}",
                         key=key,
                         value=x,
-                        allowed=allowed,
+                        allowed=q.allowed(),
                     )
                 )
                 break
@@ -279,3 +280,38 @@ def to_engineering(res) -> dict:
         }
     )
     return out
+
+
+def model_outputs(pump: Pump, geometry, op: OperatingPoint, rebuild_geometry: bool = False):
+    """(delivered flow m^3/s, shaft torque N m, converged) of a batched operating point.
+
+    Traceable in the pump's numbers: what a calibration fits (its residuals and their Jacobian)
+    and ``bench synth`` writes. A point counts as converged only where the coupled solve
+    converged and both outputs are finite. ``rebuild_geometry`` builds the tables from ``pump``
+    inside the trace, for a parameter that changes the geometry; otherwise ``geometry`` (built
+    for the same geometry keys) is used as is.
+    """
+    geo = build_geometry(pump) if rebuild_geometry else geometry
+    model = build_model(pump, geometry=geo)
+    res = solve(model, op)
+    converged = res.converged & jnp.isfinite(res.flow) & jnp.isfinite(res.torque)
+    return res.flow, res.torque, converged
+
+
+def _forward(pump, geometry, op):
+    return model_outputs(pump, geometry, op)
+
+
+def forward(pump: Pump, geometry, op: OperatingPoint, programs=None):
+    """:func:`model_outputs` compiled, the geometry given: what ``bench synth`` evaluates.
+
+    ``programs``: a folder for the exported program (:func:`gpjax_pump.exported.cached_call`),
+    so that a later process loads it instead of tracing the solve again; None: a plain jit.
+    The pump's name and description are dropped first, so pumps that differ only in their
+    numbers share one program.
+    """
+    from .exported import cached_call
+    from .pump.model import anonymous
+
+    args = (anonymous(pump), geometry, op)
+    return cached_call(_forward, "simulate-forward", args, programs)[0]

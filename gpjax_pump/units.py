@@ -2,7 +2,9 @@
 
 Everything inside :mod:`gpjax_pump` is SI: m, Pa (gauge unless named ``_abs``), m^3/s, N, N*m,
 rad, s, K. Engineering units appear only in pump files, CSV columns, CLI options, JSON keys and
-plots, always written into the name (``_mm``, ``_bar``, ``_lpm``, ``_rpm``, ``_degC``, ...).
+plots, always written into the name (``_mm``, ``_bar``, ``_lpm``, ``_rpm``, ``_degC``, ...); the
+one table of those suffixes and their SI scales is :data:`gpjax_pump.edges.units.UNITS`, built
+on the constants here.
 
 Pressures are gauge throughout, referred to the atmosphere ``P_ATM``, as in the thesis (Eq. 2-3).
 The fluid model converts to absolute pressure where the entrained air needs it.

@@ -1,4 +1,4 @@
-"""Builds shared by several test modules (compiled once per session, the suite's main cost)."""
+"""Builds shared by several test modules (compiled once per pytest run, the suite's main cost)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 
 import gpjax_pump.geometry.build as geometry_build
-from gpjax_pump._cache import cache_dir, cache_disabled_by_env
+from gpjax_pump.cache import cache_dir, cache_disabled_by_env
 from gpjax_pump.geometry.tables import periodic_spline_m, spline_eval
 from gpjax_pump.hydraulics import model as hm
+from gpjax_pump.hydraulics import topology as tp
 from gpjax_pump.pump.model import to_values
 
 # The real builder, kept before any test monkeypatches the module attribute.
@@ -29,7 +30,7 @@ def _key(pump):
 
 
 def built_geometry(pump):
-    """build_geometry, memoised on the pump's values for the whole session."""
+    """build_geometry, memoised on the pump's values for the whole pytest run."""
     key = _key(pump)
     if key not in _BUILT:
         geometry = _BUILD(pump)
@@ -66,7 +67,7 @@ def ideal_hydraulics(hyd: hm.Hydraulics) -> tuple[hm.Hydraulics, np.ndarray]:
     for c in ("tip_fp_1", "tip_fv_1", "tip_fp_2", "tip_fv_2"):
         y[:, hm.HCOL[c]] = 0.0
     y = jnp.asarray(y)
-    sl, _, _ = hm._layout(hm._connections(hyd.teeth)[0])
+    sl, _, _ = tp.layout(tp.connections(hyd.teeth)[0])
     a, b = sl["flank"]
     ideal = eqx.tree_at(
         lambda t: (

@@ -1,4 +1,4 @@
-"""Shared test set-up: float64 on, and the two reference pumps loaded once per session."""
+"""Shared test set-up: float64 on, and the two reference pumps loaded once per test run."""
 
 import os
 
@@ -11,7 +11,7 @@ import pytest
 os.environ.setdefault("GPJAX_PUMP_CPU_DEVICES", "1")
 
 import gpjax_pump  # noqa: E402, F401  (importing the package enables float64 in JAX)
-from gpjax_pump._cache import cache_dir, enable_compilation_cache
+from gpjax_pump.cache import cache_dir, enable_compilation_cache
 from gpjax_pump.pump.loader import load_pump
 
 # Compilation dominates the suite (the geometry tables, the periodic solve single and batched,

@@ -2,11 +2,11 @@
 
 jaxlib 0.10's batched LAPACK kernels wait on a worker thread for pieces they hand to the same
 pool; two independent ones (the real and the complex factorisation of a step, or a solve and
-a factorisation) starting together on a two-thread pool hung the process.
+a factorisation) starting together on a two-thread pool hang the process.
 :func:`gpjax_pump.hydraulics.integrate.after` chains them. The probe runs in a fresh
 interpreter under a time limit, so a regression fails the test instead of hanging the suite.
-(On this project's 2-core machine the probe without the chaining hung in every try; on a host
-with a larger pool the old code may well pass.)
+(Without the chaining the probe hangs on a 2-core machine; on a host with a larger pool it may
+pass anyway, so a regression shows only where the pool is small.)
 """
 
 import subprocess

@@ -205,8 +205,8 @@ def _inversion(e, log_t, model, film, corr):
     sol = jb.solve(jnp.stack([w, jnp.zeros_like(w)], axis=-1), OMEGA, MU, b)
     f_grid = jb.load_number(jnp.linspace(0.0, 0.9999, 2001), b)
     ld = jnp.array([0.01, 0.3, 1.0, 100.0])[:, None]
-    us = jb._newton_logit(log_t[None, :], ld, model, film, corr, history=True)
-    res = jb._log_f_of_logit(us[-1], ld, model, film, corr) - log_t
+    us = jb.newton_logit(log_t[None, :], ld, model, film, corr, history=True)
+    res = jb.log_load_number_of_logit(us[-1], ld, model, film, corr) - log_t
     return sol.eccentricity_ratio, sol.min_film, f_grid, us, res
 
 

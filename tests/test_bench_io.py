@@ -1,4 +1,4 @@
-"""Bench-file loaders and writers (gpjax_pump.bench.io): validation messages, SI conversion,
+"""Bench-file loaders and writers (gpjax_pump.bench): validation messages, SI conversion,
 default uncertainties, writer round trips, and a fuzz test that only BenchFileError escapes."""
 
 from __future__ import annotations
@@ -14,6 +14,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gpjax_pump.bench import (
+    PERFORMANCE_COLUMNS,
+    RIPPLE_COLUMNS,
+    RIPPLE_OPERATING_POINT_KEYS,
     THESIS_BENCH_UNCERTAINTY,
     BenchFileError,
     PerformanceData,
@@ -25,6 +28,8 @@ from gpjax_pump.bench import (
     write_performance_csv,
     write_ripple_csv,
 )
+from gpjax_pump.bench.columns import UNIT_HINTS
+from gpjax_pump.edges import UNITS, InputError, Quantity
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "calibration" / "examples"
 
@@ -245,6 +250,25 @@ def test_unknown_column_does_not_also_claim_the_column_missing(tmp_path):
     with pytest.raises(BenchFileError) as info:
         load_performance_csv(write(tmp_path, text))
     assert len(info.value.problems) == 1
+
+
+def test_errors_and_columns_are_the_shared_edge_types():
+    with pytest.raises(InputError) as info:
+        parse_performance_csv(plain(["-1,0,100,30,nan,1"]), path="x.csv")
+    err = info.value
+    assert isinstance(err, BenchFileError)
+    assert [p.one_line() for p in err.problems] == str(err).splitlines()
+    specs = [*PERFORMANCE_COLUMNS.values(), *RIPPLE_COLUMNS.values()]
+    specs += list(RIPPLE_OPERATING_POINT_KEYS.values())
+    dimensions = {unit.dimension for unit in UNITS.values()}
+    for spec in specs:
+        assert isinstance(spec, Quantity) and spec.unit in UNITS
+        assert spec.kind == "str" or spec.dimension == UNITS[spec.unit].dimension
+        np.testing.assert_array_equal(spec.to_si(1.0), 1.0 * spec.scale + spec.offset)
+    assert set(UNIT_HINTS) <= dimensions
+    # An uncertainty is a difference: no offset, a temperature's spread is the same in K.
+    assert PERFORMANCE_COLUMNS["T_oil_degC_std"].to_si(0.5) == 0.5
+    assert PERFORMANCE_COLUMNS["T_oil_degC"].to_si(0.0) == pytest.approx(273.15)
 
 
 def test_error_pickles():

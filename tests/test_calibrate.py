@@ -1,9 +1,13 @@
 """Calibration: the loss gradient against finite differences, a noise-free recovery, and the
 ``bench synth`` / ``calibrate`` commands.
 
-Every model evaluation here uses the same two operating points, so the batched forward solve
-and the residual-and-Jacobian function compile once each (the persistent test cache keeps them
-for the next run); a point costs seconds after that.
+Every model evaluation here uses the same two operating points, one fitted key and the flow
+alone, so the batched forward solve (:func:`gpjax_pump.solver.forward`) and the
+residual-and-Jacobian function are each traced and compiled once, by the module-scoped
+fixtures ``truth_file`` and ``first_evaluation``, and every later test and command loads them
+(the persistent test cache keeps them for the next run); a point costs seconds after that.
+A finite-difference study over more keys and steps is ``benchmarks/calibration.py
+--gradient-check``.
 """
 
 from __future__ import annotations
@@ -17,7 +21,8 @@ from _shared import PROGRAMS, built_geometry
 import gpjax_pump.cli as cli
 import gpjax_pump.cli.bench as cli_bench
 import gpjax_pump.cli.calibrate as cli_calibrate
-from gpjax_pump import calibrate as cal
+from gpjax_pump import calibration as cal
+from gpjax_pump import solver as sim
 from gpjax_pump import units as u
 from gpjax_pump.bench import load_performance_csv
 from gpjax_pump.bench.synth import synthesize, write_synthetic
@@ -66,8 +71,18 @@ def geometry(pump):
 
 
 @pytest.fixture(scope="module")
+def op():
+    """The two operating points, every field an array of two as ``bench synth`` builds them: a
+    scalar suction pressure would be another shape, so another program to trace and compile."""
+    return operating_point(
+        np.asarray(SPEEDS), np.full(2, PRESSURE), np.zeros(2), np.full(2, TEMPERATURE)
+    )
+
+
+@pytest.fixture(scope="module")
 def truth_file(pump, geometry, tmp_path_factory):
-    """Noise-free synthetic data at 2 points from lateral gap +30 % (the library path)."""
+    """Noise-free synthetic data at 2 points from lateral gap +30 % (the library path); the
+    first use of the exported forward program."""
     truth = set_si(pump, KEY, float(pump.lateral_gap.height) * TRUTH_FACTOR)
     res = synthesize(
         truth, SPEEDS, [PRESSURE], [TEMPERATURE], noise="none", seed=0, geometry=geometry,
@@ -76,6 +91,22 @@ def truth_file(pump, geometry, tmp_path_factory):
     path = tmp_path_factory.mktemp("truth") / "truth.csv"
     write_synthetic(path, res)
     return path
+
+
+@pytest.fixture(scope="module")
+def truth_data(truth_file):
+    return load_performance_csv(truth_file)
+
+
+@pytest.fixture(scope="module")
+def first_evaluation(pump, geometry, truth_data):
+    """The flow-only problem in the lateral gap and its evaluation at the pump's value: the
+    first use of the residual-and-Jacobian program, which the fits below load again."""
+    prob = cal.CalibrationProblem(
+        pump, truth_data, [KEY], geometry=geometry, targets=("flow",), programs=PROGRAMS
+    )
+    u0 = prob.u_of(prob.initial)
+    return prob, u0, prob.evaluate(u0)
 
 
 @pytest.fixture
@@ -120,7 +151,7 @@ def test_fit_keys_checked_with_close_matches():
 
 
 def test_bounds_defaults_clip_and_errors(pump):
-    (x0, lo, hi), (c0, clo, chi) = cal._bounds_for(pump, (KEY, "leakage.flank.cq_max"), None)
+    (x0, lo, hi), (c0, clo, chi) = cal.bounds_for(pump, (KEY, "leakage.flank.cq_max"), None)
     assert (lo, hi) == pytest.approx((x0 / 5, x0 * 5))
     assert chi == 1.0 and clo == pytest.approx(c0 / 5)  # cq_max <= 1 in the schema
     assert cal.parse_bounds([f"{KEY}=0.002:0.05"]) == {KEY: (0.002, 0.05)}
@@ -128,11 +159,11 @@ def test_bounds_defaults_clip_and_errors(pump):
         with pytest.raises(PumpFileError, match="--bounds"):
             cal.parse_bounds([bad])
     with pytest.raises(PumpFileError, match="outside"):
-        cal._bounds_for(pump, (KEY,), {KEY: (0.02, 0.05)})
+        cal.bounds_for(pump, (KEY,), {KEY: (0.02, 0.05)})
     with pytest.raises(PumpFileError, match="lo < hi"):
-        cal._bounds_for(pump, (KEY,), {KEY: (0.05, 0.002)})
+        cal.bounds_for(pump, (KEY,), {KEY: (0.05, 0.002)})
     with pytest.raises(PumpFileError, match="not among the fitted"):
-        cal._bounds_for(pump, (KEY,), {"leakage.flank.cq_max": (0.1, 0.9)})
+        cal.bounds_for(pump, (KEY,), {"leakage.flank.cq_max": (0.1, 0.9)})
 
 
 # ---------------------------------------------------------------------------------------------
@@ -140,23 +171,20 @@ def test_bounds_defaults_clip_and_errors(pump):
 # ---------------------------------------------------------------------------------------------
 
 
-def test_loss_gradient_matches_central_differences(pump, geometry, truth_file):
+def test_loss_gradient_matches_central_differences(
+    pump, geometry, op, truth_data, first_evaluation
+):
     """J^T r by forward-mode AD through the batched steady solve, against central differences
     of the cost from the plain forward solve (another code path), in the lateral gap height."""
-    data = load_performance_csv(truth_file)
-    prob = cal.CalibrationProblem(
-        pump, data, [KEY], geometry=geometry, targets=("flow",), programs=PROGRAMS
-    )
-    u0 = prob.u_of(prob.initial)
-    ev = prob.evaluate(u0)
+    data = truth_data
+    prob, u0, ev = first_evaluation
     assert ev.converged.all() and ev.jac.shape == (2, 1)
     grad_u = float((ev.jac.T @ ev.r)[0])
     # The same residuals from the forward solve, as the cost's finite differences need.
-    op = operating_point(np.asarray(SPEEDS), np.full(2, PRESSURE), 0.0, np.full(2, TEMPERATURE))
     h0 = float(pump.lateral_gap.height)
 
     def cost(h_si):
-        flow, _, conv = cal.forward(set_si(pump, KEY, h_si), geometry, op, programs=PROGRAMS)
+        flow, _, conv = sim.forward(set_si(pump, KEY, h_si), geometry, op, programs=PROGRAMS)
         assert np.asarray(conv).all()
         r = (np.asarray(flow) - data.flow) / data.flow_std
         return 0.5 * float(r @ r)
@@ -168,19 +196,18 @@ def test_loss_gradient_matches_central_differences(pump, geometry, truth_file):
     assert grad_u / dh_du == pytest.approx(fd, rel=2e-3)
 
 
-def test_plain_and_exported_forward_agree(pump, geometry, tmp_path):
+def test_plain_and_exported_forward_agree(pump, geometry, op, tmp_path):
     """The library default (a plain jit) and the exported program the commands and the tests
     above use give the same flow and torque."""
-    op = operating_point(np.asarray(SPEEDS), np.full(2, PRESSURE), 0.0, np.full(2, TEMPERATURE))
-    plain = cal.forward(pump, geometry, op)
-    exported = cal.forward(pump, geometry, op, programs=PROGRAMS or tmp_path)
+    plain = sim.forward(pump, geometry, op)
+    exported = sim.forward(pump, geometry, op, programs=PROGRAMS or tmp_path)
     for a, b in zip(plain, exported, strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12)
     assert np.asarray(plain[2]).all()
 
 
-def test_recovers_lateral_gap_from_noise_free_data(pump, geometry, truth_file):
-    data = load_performance_csv(truth_file)
+def test_recovers_lateral_gap_from_noise_free_data(pump, geometry, truth_data):
+    data = truth_data
     assert data.is_synthetic()
     res = cal.calibrate(
         pump, data, [KEY], geometry=geometry, targets=("flow",), max_steps=15, programs=PROGRAMS

@@ -17,9 +17,11 @@ from gpjax_pump.pump.model import to_values
 
 @pytest.fixture(autouse=True)
 def _no_cache(monkeypatch):
-    # The persistent cache is a process-wide JAX setting: keep it off inside the test process.
+    # The persistent cache and the native log level are process-wide JAX settings: keep them
+    # as they are inside the test process.
     calls = []
     monkeypatch.setattr(cli, "enable_compilation_cache", lambda: calls.append(1))
+    monkeypatch.setattr(cli, "quiet_native_logs", lambda: None)
     return calls
 
 
@@ -67,8 +69,15 @@ def test_pumps_export(capsys, tmp_path):
     target = tmp_path / "mine.toml"
     code, out, _ = run(capsys, "pumps", "export", "ref-16cc", str(target))
     assert code == 0 and str(target) in out
-    assert target.read_text(encoding="utf-8") == pump_path("ref-16cc").read_text(encoding="utf-8")
-    assert to_values(load_pump(target)) == to_values(load_pump("ref-16cc"))
+    # The copy is named after its file, so that it does not pass for the reference; every
+    # other line, comments included, is the reference's.
+    written = target.read_text(encoding="utf-8").splitlines()
+    reference = pump_path("ref-16cc").read_text(encoding="utf-8").splitlines()
+    changed = [(a, b) for a, b in zip(reference, written, strict=True) if a != b]
+    assert changed == [('name = "ref-16cc"', 'name = "mine"')]
+    assert load_pump(target).name == "mine"
+    want = to_values(load_pump("ref-16cc"))
+    assert to_values(load_pump(target)) == {**want, "pump.name": "mine"}
     # Refuses to overwrite, leaves the file alone, says how.
     target.write_text("# mine\n", encoding="utf-8")
     code, out, err = run(capsys, "pumps", "export", "ref-16cc", str(target))
@@ -175,7 +184,10 @@ def test_oil_json(capsys):
         "pressure_bar",
     ):
         assert key in obj, key
-    assert obj["kinematic_viscosity_cSt"] == pytest.approx(46.0)
+    assert obj["kinematic_viscosity_cSt"] == 46.0  # 12 digits: no float noise below them
+    for key, value in obj.items():
+        if isinstance(value, float):
+            assert float(f"{value:.12g}") == value, key
     assert obj["temperature_degC"] == 40.0 and obj["pressure_bar"] == 0.0
     code, out, _ = run(capsys, "oil", "--temperature-c", "60", "--pressure-bar", "250")
     assert code == 0 and "cSt" in out and "bar" in out
@@ -222,6 +234,32 @@ def test_unexpected_error_exits_1_with_one_line(capsys, monkeypatch):
     assert code == 1 and "Traceback" in err
 
 
+def test_every_input_error_exits_2_with_its_lines(capsys, monkeypatch):
+    import gpjax_pump.cli.oil as oil_cmd
+    from gpjax_pump.edges import InputError
+
+    def bad(args):
+        raise InputError("first problem\nsecond problem")
+
+    monkeypatch.setattr(oil_cmd, "run", bad)
+    code, out, err = run(capsys, "oil", "--temperature-c", "40", "--json")
+    assert code == 2 and "Traceback" not in err
+    assert err.strip().splitlines() == ["error: first problem", "error: second problem"]
+    assert one_json(out)["error"]["type"] == "InputError"
+
+
+def test_output_paths_and_operating_point_are_checked_first(capsys, tmp_path):
+    a_file = tmp_path / "a-file"
+    a_file.write_text("x", encoding="utf-8")
+    argv = ["simulate", "ref-8.2cc", "--speed-rpm", "2000", "--pressure-bar", "150"]
+    code, out, err = run(capsys, *argv, "--plot", str(a_file))
+    assert code == 2 and out == "" and "--plot" in err and "not a folder" in err
+    argv[3] = "-100"
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == "" and "speed_rpm" in err and "Traceback" not in err
+    assert a_file.read_text(encoding="utf-8") == "x"
+
+
 def test_missing_command_module_is_an_error(capsys, monkeypatch):
     monkeypatch.setattr(cli, "COMMANDS", COMMANDS + ("no_such_command",))
     code, _, err = run(capsys, "pumps")
@@ -229,7 +267,8 @@ def test_missing_command_module_is_an_error(capsys, monkeypatch):
 
 
 def test_compilation_cache_settings(monkeypatch, tmp_path):
-    from gpjax_pump import _cache
+    import gpjax_pump
+    from gpjax_pump import cache as _cache
 
     monkeypatch.setenv("GPJAX_PUMP_CACHE_DIR", str(tmp_path / "c"))
     assert _cache.cache_dir() == tmp_path / "c"
@@ -237,7 +276,7 @@ def test_compilation_cache_settings(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert _cache.cache_dir() == tmp_path / "xdg" / "gpjax_pump" / "jax"
     monkeypatch.setenv("GPJAX_PUMP_NO_CACHE", "1")
-    assert _cache.enable_compilation_cache() is None
+    assert gpjax_pump.enable_compilation_cache() is None
     monkeypatch.setenv("GPJAX_PUMP_NO_CACHE", "0")
     assert not _cache.cache_disabled_by_env()
 
@@ -273,3 +312,25 @@ def test_entry_point_writes_the_persistent_cache(tmp_path):
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["kinematic_viscosity_cSt"] == pytest.approx(46.0)
     assert any((tmp_path / "cache").iterdir())
+
+
+def test_native_logs_stay_off_the_terminal_unless_debugging(tmp_path):
+    # INFO lines of XLA's client start-up stand in for its "Very slow compile?" banner (ERROR):
+    # both go through the native log level that main() lowers.
+    script = "import sys; from gpjax_pump.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="0", GPJAX_PUMP_NO_CACHE="1")
+    errs = {}
+    for debug in ("0", "1"):
+        env["GPJAX_PUMP_DEBUG"] = debug
+        done = subprocess.run(
+            [sys.executable, "-c", script, "oil", "--temperature-c", "40"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=env,
+            cwd=tmp_path,
+        )
+        assert done.returncode == 0, done.stderr
+        errs[debug] = done.stderr
+    assert "pjrt_client" in errs["1"]  # the lines exist, and debugging shows them
+    assert errs["0"] == ""

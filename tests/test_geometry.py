@@ -2,7 +2,7 @@
 
 * Displacement and kinematic flow irregularity of identical involute gears in closed form,
   V = 2 pi b (r_a^2 - r_w^2 - p_b^2/12) and delta = (p_b^2/4) / (r_a^2 - r_w^2 - p_b^2/12),
-  written out here from the gear data (not through gpjax_pump.geometry.involute), for both
+  written out here from the gear data (not through gpjax_pump.pump.involute), for both
   reference pumps and a standard (x = 0) pair.
 * Mirror symmetry of identical gears about the bisector of the centres.
 * Conservation (the 2z chambers partition the tip circles) and no jumps in the columns the

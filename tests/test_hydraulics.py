@@ -1,7 +1,7 @@
 """The hydraulic steady state: conservation, the zero-leakage limit against kinematics, trends,
 batching, both flank formulations, and failure reporting.
 
-One model of ref-8.2cc is built per session (tests/_shared.py) and every solve goes through the
+One model of ref-8.2cc is built per pytest run (tests/_shared.py) and every solve goes through the
 same jitted function, so the compilations are paid once: a single point, one batch shape, and
 flank Formulation 2 (a static switch).
 """
@@ -16,11 +16,12 @@ import pytest
 from _shared import built_geometry, ideal_hydraulics
 
 import gpjax_pump.cli as cli
-from gpjax_pump import simulate as sim
+from gpjax_pump import solver as sim
 from gpjax_pump import units as u
 from gpjax_pump.hydraulics import integrate as ig
 from gpjax_pump.hydraulics import model as hm
 from gpjax_pump.hydraulics import steady as st
+from gpjax_pump.hydraulics import topology as tp
 from gpjax_pump.hydraulics.results import to_engineering
 from gpjax_pump.pump.errors import PumpFileError
 from gpjax_pump.pump.loader import load_pump
@@ -84,20 +85,20 @@ def test_each_chamber_balances_over_the_period(model, nominal):
 def test_flow_bookkeeping_follows_the_connection_layout(z):
     """The right-hand side builds each path's end pressures from slices of the state, once
     per distinct pair of volumes, and sums the flows into the volumes with slices too. Both
-    must be what the layout of ``_connections`` (from, to) says: here against gathers of the
+    must be what the layout of ``topology.connections`` (from, to) says: here against gathers of the
     same pressures and against the incidence matrix built from that layout."""
     rng = np.random.default_rng(z)
     p = jnp.asarray(rng.normal(size=2 * z + 2))
     p_s, p_d = jnp.asarray(rng.normal()), jnp.asarray(rng.normal())
     ext = np.concatenate([np.asarray(p), [float(p_s), float(p_d)]])
-    src, dst = hm._pair_pressures(p, p_s, p_d, z)
+    src, dst = tp.pair_pressures(p, p_s, p_d, z)
     n_cv = 2 * z + 2
-    pairs_of = (hm._ORIFICE_PAIRS, hm._LAMINAR_PAIRS)
-    for groups, pairs in zip(hm._connections(z), pairs_of, strict=True):
-        _, a, b = hm._layout(groups)
-        np.testing.assert_array_equal(np.asarray(hm._per_path(src, z, pairs)), ext[a])
-        np.testing.assert_array_equal(np.asarray(hm._per_path(dst, z, pairs)), ext[b])
-    layouts = [hm._layout(g) for g in hm._connections(z)]
+    pairs_of = (tp.ORIFICE_PAIRS, tp.LAMINAR_PAIRS)
+    for groups, pairs in zip(tp.connections(z), pairs_of, strict=True):
+        _, a, b = tp.layout(groups)
+        np.testing.assert_array_equal(np.asarray(tp.per_path(src, z, pairs)), ext[a])
+        np.testing.assert_array_equal(np.asarray(tp.per_path(dst, z, pairs)), ext[b])
+    layouts = [tp.layout(g) for g in tp.connections(z)]
     flows = [rng.normal(size=len(a)) for _, a, _ in layouts]
     expected = np.zeros(n_cv)
     for (_, a, b), m in zip(layouts, flows, strict=True):
@@ -106,7 +107,7 @@ def test_flow_bookkeeping_follows_the_connection_layout(z):
                 expected[a[k]] -= m[k]
             if b[k] < n_cv:
                 expected[b[k]] += m[k]
-    net = np.asarray(hm._net_inflow(jnp.asarray(flows[0]), jnp.asarray(flows[1]), z))
+    net = np.asarray(tp.net_inflow(jnp.asarray(flows[0]), jnp.asarray(flows[1]), z))
     np.testing.assert_allclose(net, expected, rtol=0, atol=1e-12)
 
 
@@ -115,7 +116,7 @@ def test_jacobian_scatter_follows_the_connection_layout(z):
     """Each path's two partial derivatives land where the layout's (from, to) says: here
     against the net inflow's Jacobian built entry by entry from the layout."""
     n = 2 * z + 2
-    layouts = [hm._layout(g) for g in hm._connections(z)]
+    layouts = [tp.layout(g) for g in tp.connections(z)]
     a = np.concatenate([src for _, src, _ in layouts])
     b = np.concatenate([dst for _, _, dst in layouts])
     rng = np.random.default_rng(z)
@@ -127,7 +128,7 @@ def test_jacobian_scatter_follows_the_connection_layout(z):
                 expected[b[k], end] += d
                 if a[k] < n:
                     expected[a[k], end] -= d
-    idx, sign = hm._jacobian_scatter(z)
+    idx, sign = tp.jacobian_scatter(z)
     vals = np.concatenate([da, db, da, db]) * sign
     got = np.zeros(n * n + 1)
     np.add.at(got, idx, vals)
@@ -282,12 +283,12 @@ def test_trapped_peak_stays_below_the_state_bound(model):
     """At high speed and low delivery pressure the trapped volume peaks at many times the
     delivery pressure. The solver's state bound (which also caps the pressure the right-hand
     side sees) must lie above that peak, or it falsifies the orbit; at 3500 rpm, 50 bar, 30 C
-    the peak is about 600 bar, above the old 4 p_D + 200 bar bound."""
+    the peak is about 600 bar, above a bound of 4 p_D + 200 bar."""
     op = _point(3500.0, 50.0, t=30.0)
     res = sim.solve_hydraulics(model, op)
     assert bool(res.converged)
     peak = float(res.chamber_pressure_max)
-    assert peak > 4.0 * 50.0 * u.BAR + 200.0 * u.BAR  # the case the old bound got wrong
+    assert peak > 4.0 * 50.0 * u.BAR + 200.0 * u.BAR  # the case such a bound gets wrong
     bound = float(
         st.from_log(st.clip_state(jnp.asarray(1e3), op), model.hydraulics.oil.vapour_floor)
     )

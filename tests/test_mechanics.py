@@ -23,7 +23,7 @@ from _shared import built_geometry, ideal_hydraulics
 import gpjax_pump.cli as cli
 from gpjax_pump import bearings as jb
 from gpjax_pump import coupling as cp
-from gpjax_pump import simulate as sim
+from gpjax_pump import solver as sim
 from gpjax_pump import units as u
 from gpjax_pump.geometry import build as geometry_build
 from gpjax_pump.geometry import chambers as ch
@@ -74,16 +74,16 @@ def test_uniform_pressure_loads_neither_gear(model):
     classes of all chambers together must cover each gear's whole outline exactly once.
 
     The tip lands are split between the port windows by overlaps smoothed over
-    ``_ANGLE_SMOOTH`` (1e-3 rad) at each window edge, so a land straddling an edge may lose at
-    most that much arc per edge it touches: a force of p b r_a 1e-3 (0.05 % of the loads here).
-    A land arc carries no torque, so the torque must close to rounding."""
+    ``chambers.ANGLE_SMOOTH`` (1e-3 rad) at each window edge, so a land straddling an edge may
+    lose at most that much arc per edge it touches: a force of p b r_a 1e-3 (0.05 % of the
+    loads here). A land arc carries no torque, so the torque must close to rounding."""
     geo = model.geometry
     p = 100.0 * u.BAR
     loads, _ = mb.pressure_loads(
         geo, model.pump.gears.centre_distance, jnp.full((96, 2 * geo.teeth + 2), p)
     )
     b, r_a = float(model.pump.gears.width), float(geo.r_a)
-    assert float(jnp.max(jnp.abs(loads[..., :2]))) < 2.0 * p * b * r_a * ch._ANGLE_SMOOTH
+    assert float(jnp.max(jnp.abs(loads[..., :2]))) < 2.0 * p * b * r_a * ch.ANGLE_SMOOTH
     assert float(jnp.max(jnp.abs(loads[..., 2]))) < 1e-9 * p * b * r_a * r_a
 
 

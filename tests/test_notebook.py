@@ -13,7 +13,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from gpjax_pump._cache import cache_dir, cache_disabled_by_env
+from gpjax_pump.cache import cache_dir, cache_disabled_by_env
 
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "01_quickstart.ipynb"
 CELL_TIMEOUT_S = 900

@@ -14,7 +14,9 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from gpjax_pump import solver as sim
 from gpjax_pump import units as u
+from gpjax_pump.edges import UNITS, InputError, Quantity
 from gpjax_pump.pump import schema
 from gpjax_pump.pump.errors import PumpFileError
 from gpjax_pump.pump.loader import (
@@ -434,6 +436,21 @@ def test_message_style_for_pointed_tip():
     assert "allowed: a value that leaves a positive tip land (here x < 0.8" in line
 
 
+def test_keys_and_operating_point_limits_are_shared_quantities():
+    assert isinstance(PumpFileError("x"), InputError)
+    for spec in schema.FIELDS:
+        assert isinstance(spec, Quantity) and spec.key == spec.name
+        assert spec.unit in UNITS and spec.scale == UNITS[spec.unit].scale
+    # A pump file writes a unit as its key does: cm3, not the table's cm^3.
+    assert schema.field("volumes.delivery_extra_cm3").allowed() == "a number in [0, 100000] cm3"
+    with pytest.raises(PumpFileError) as info:
+        sim.check_operating_point(-100.0, 100.0)
+    err = info.value
+    assert str(err) == "operating point: speed_rpm = -100.0 is outside (0, 20000] rpm"
+    assert err.problems[0].allowed == "a number in (0, 20000] rpm"
+    assert err.key == "speed_rpm"
+
+
 def test_check_values_normalises_and_requires():
     values = {spec.key: spec.default for spec in schema.FIELDS if spec.default is not None}
     with pytest.raises(PumpFileError) as info:
@@ -448,8 +465,14 @@ def test_check_values_normalises_and_requires():
 def test_export_writes_an_editable_copy(tmp_path):
     target = tmp_path / "mine.toml"
     export_pump(REF, target)
-    assert target.read_text(encoding="utf-8") == pump_path(REF).read_text(encoding="utf-8")
-    assert to_values(load_pump(target)) == to_values(load_pump(REF))
+    # The copy is the reference file, comments and all, but for its name: an edited pump must
+    # not report itself as the reference.
+    copy = target.read_text(encoding="utf-8").splitlines()
+    original = pump_path(REF).read_text(encoding="utf-8").splitlines()
+    changed = [(a, b) for a, b in zip(original, copy, strict=True) if a != b]
+    assert changed == [(f'name = "{REF}"', 'name = "mine"')]
+    want = to_values(load_pump(REF)) | {"pump.name": "mine"}
+    assert to_values(load_pump(target)) == want
     with pytest.raises(FileExistsError):
         export_pump(REF, target)
     target.write_text("edited", encoding="utf-8")

@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 from gpjax_pump import units as u
 from gpjax_pump.hydraulics import steady as st
 from gpjax_pump.hydraulics import transient as tr
-from gpjax_pump.simulate import build_model, operating_point, solve_hydraulics
+from gpjax_pump.solver import build_model, operating_point, solve_hydraulics
 
 POINTS = {
     "2000rpm-150bar-40C": (2000.0, 150.0, 0.0, 40.0),
@@ -34,7 +34,7 @@ TOL_FLOW = 1e-3  # relative
 
 @pytest.fixture(scope="module")
 def model(reference_pumps):
-    """ref-8.2cc on the session's memoised geometry (tests/_shared.py)."""
+    """ref-8.2cc on the memoised geometry of tests/_shared.py."""
     pump = reference_pumps["ref-8.2cc"]
     return build_model(pump, geometry=built_geometry(pump))
 

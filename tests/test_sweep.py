@@ -25,11 +25,11 @@ import pytest
 from _shared import built_geometry
 
 import gpjax_pump.cli as cli
-from gpjax_pump import simulate as sim
+from gpjax_pump import solver as sim
 from gpjax_pump.cli.common import UsageError, parse_axis
 from gpjax_pump.geometry import build as geometry_build
+from gpjax_pump.maps import SweepResult, check_finite, flatten_row, grid_points, sweep
 from gpjax_pump.pump.errors import PumpFileError
-from gpjax_pump.sweep import SweepResult, _check_finite, flatten_row, grid_points, sweep
 
 SPEEDS, PRESSURE, TEMPERATURE = [1000.0, 2000.0], 100.0, 40.0
 
@@ -123,10 +123,10 @@ def test_flatten_moves_units_to_the_end_at_any_depth():
 
 def test_non_finite_output_of_a_converged_point_is_a_failure():
     row = {"speed_rpm": 1.0, "flow_lpm": float("nan"), "converged": True, "result": "converged"}
-    out = _check_finite(row)
+    out = check_finite(row)
     assert out["converged"] is False and "flow_lpm" in out["result"]
     failed = {"flow_lpm": float("nan"), "converged": False, "result": "max iterations"}
-    assert _check_finite(failed) == failed  # keeps the solver's own reason
+    assert check_finite(failed) == failed  # keeps the solver's own reason
 
 
 def test_bad_grid_raises_before_any_work(pump, monkeypatch):
@@ -197,16 +197,16 @@ _TWO_DEVICES = textwrap.dedent(
     import json, pathlib, pickle, sys
     import jax
     import gpjax_pump
-    from gpjax_pump._cache import cache_dir, enable_compilation_cache
+    from gpjax_pump.cache import cache_dir, enable_compilation_cache
     from gpjax_pump import exported
-    from gpjax_pump.sweep import sweep
+    from gpjax_pump.maps import sweep
 
     enable_compilation_cache(cache_dir().parent / "jax-tests")
     assert len(jax.devices()) == 2, jax.devices()
     pump = gpjax_pump.load_pump("ref-8.2cc")
     with open(sys.argv[1], "rb") as fh:  # the parent's tables: no second geometry build
         geometry = pickle.load(fh)
-    model = gpjax_pump.simulate.build_model(pump, geometry=geometry)
+    model = gpjax_pump.solver.build_model(pump, geometry=geometry)
     speeds, programs = json.loads(sys.argv[2]), sys.argv[3]
     two = sweep(pump, speeds, 100.0, 40.0, model=model, progress=False, programs=programs)
     # What a second CLI run does: the sharded program from its exported file, not traced.
@@ -386,7 +386,7 @@ def test_a_second_sweep_of_the_same_shape_is_not_traced_again(pump, model, swept
     """The single-device solve is a module-level function, the batch mode an argument, so its
     jitted program is reused: a closure made anew per call was traced (and compiled) again
     every time."""
-    sweep_module = importlib.import_module("gpjax_pump.sweep")
+    sweep_module = importlib.import_module("gpjax_pump.maps")
     traced = []
     solve = sweep_module.sim.solve
 

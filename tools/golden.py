@@ -93,8 +93,13 @@ COMMANDS: dict[str, list[str]] = {
     ],
 }
 
-# Keys whose values are wall times, paths or cache facts: they change from run to run.
-VOLATILE = {"seconds", "files", "file", "path", "bench", "pump_file", "cache", "cached", "loaded"}
+# Keys whose values are wall times, paths, cache facts or the number of JAX devices the points
+# were dealt to (the suite runs on one, the command line on one per core): they change from run
+# to run, the answers do not.
+VOLATILE = {
+    "seconds", "files", "file", "path", "bench", "pump_file", "cache", "cached", "loaded",
+    "devices",
+}  # fmt: skip
 VOLATILE_SUFFIXES = ("_seconds", "_path", "_dir")
 
 

@@ -1,4 +1,4 @@
-"""Synthetic bench data: the model's flow (and torque) on a grid, with the bench's sensor noise.
+"""Synthetic bench data: the model's flow and torque on a grid, with the bench's sensor noise.
 
 For testing a calibration against known "true" parameter values. The noise is that of the thesis
 test bench (Table 16, one sigma, :data:`gpjax_pump.bench.THESIS_BENCH_UNCERTAINTY`), drawn with
@@ -23,12 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import units as u
-from .io import (
-    PERFORMANCE_COLUMNS,
-    THESIS_BENCH_UNCERTAINTY,
-    PerformanceData,
-    write_performance_csv,
-)
+from .columns import PERFORMANCE_COLUMNS, THESIS_BENCH_UNCERTAINTY
+from .performance import PerformanceData
+from .writers import write_performance_csv
 
 __all__ = ["NOISE_CHOICES", "SynthResult", "check_grid", "synthesize", "write_synthetic"]
 
@@ -46,7 +43,6 @@ class SynthResult:
     rows: dict
     metadata: dict
     dropped: list[dict]
-    has_torque: bool
     seconds: float
 
 
@@ -94,15 +90,15 @@ def synthesize(
 ) -> SynthResult:
     """The model's bench file on the grid speeds x pressures x temperatures (see the module).
 
-    ``programs``: a folder for the exported forward solve (:func:`gpjax_pump.calibrate.forward`).
+    ``programs``: a folder for the exported forward solve (:func:`gpjax_pump.solver.forward`).
     """
     import time
 
     import jax.numpy as jnp
 
-    from .. import calibrate as cal
     from ..geometry import build as geometry_build
     from ..hydraulics.model import operating_point
+    from ..solver import forward
 
     if noise not in NOISE_CHOICES:
         raise ValueError(f"noise = {noise!r}; allowed: one of {', '.join(NOISE_CHOICES)}")
@@ -120,18 +116,16 @@ def synthesize(
         geometry = geometry_build.build_geometry(pump)
     op = operating_point(jnp.asarray(n), jnp.asarray(p), jnp.asarray(suction_bar + 0 * p), t)
     say(f"solving {len(grid)} operating points (the first solve compiles, minutes)")
-    flow, torque, conv = cal.forward(pump, geometry, op, programs=programs)
+    flow, torque, conv = forward(pump, geometry, op, programs=programs)
     flow = np.asarray(flow) / u.LPM
+    torque = np.asarray(torque)
     conv = np.asarray(conv)
-    has_torque = torque is not None
-    torque = np.asarray(torque) if has_torque else None
 
     rng = np.random.default_rng(seed)
     flow_std = THESIS_BENCH_UNCERTAINTY["flow_lpm_std"].std(np.where(conv, flow, 0.0))
     flow_noise = rng.normal(0.0, 1.0, size=len(grid)) * flow_std
-    if has_torque:
-        torque_std = THESIS_BENCH_UNCERTAINTY["torque_Nm_std"].std(np.where(conv, torque, 0.0))
-        torque_noise = rng.normal(0.0, 1.0, size=len(grid)) * torque_std
+    torque_std = THESIS_BENCH_UNCERTAINTY["torque_Nm_std"].std(np.where(conv, torque, 0.0))
+    torque_noise = rng.normal(0.0, 1.0, size=len(grid)) * torque_std
     if noise == "none":
         flow_noise = np.zeros(len(grid))
         torque_noise = np.zeros(len(grid))
@@ -151,10 +145,9 @@ def synthesize(
         "T_oil_degC": t[keep],
         "flow_lpm": noisy_flow[keep],
         "flow_lpm_std": flow_std[keep],
+        "torque_Nm": (torque + torque_noise)[keep],
+        "torque_Nm_std": torque_std[keep],
     }
-    if has_torque:
-        rows["torque_Nm"] = (torque + torque_noise)[keep]
-        rows["torque_Nm_std"] = torque_std[keep]
     if isinstance(overrides, Mapping):
         over = "; ".join(f"{k}={v}" for k, v in overrides.items())
     else:
@@ -175,13 +168,13 @@ def synthesize(
         "overrides": over or "none",
         "seed": int(seed),
         "noise": noise_text,
-        "torque": "model" if has_torque else "not written: the model gives no torque yet",
+        "torque": "model",
         "nonconverged_dropped": len(dropped),
     }
     clipped = int(np.sum((flow + flow_noise < 0.0) & keep))
     if clipped:
         metadata["flow_clipped_at_zero"] = clipped
-    return SynthResult(rows, metadata, dropped, has_torque, time.perf_counter() - t0)
+    return SynthResult(rows, metadata, dropped, time.perf_counter() - t0)
 
 
 def write_synthetic(path: str | os.PathLike, result: SynthResult) -> PerformanceData:

@@ -2,12 +2,15 @@
 
 Commands are plug-ins: each lives in ``gpjax_pump/cli/<name>.py`` with a
 ``register(subparsers)`` that adds its parser and sets ``handler`` (a function of the parsed
-arguments returning an exit code or None). To add one, write the module and add its name to
+arguments returning an exit code or None); :func:`.common.add_command` does both, from the
+module's one-line ``HELP`` and its ``DESCRIPTION``. To add one, write the module and add its name to
 :data:`COMMANDS`; a listed module that cannot be imported is an error, never skipped.
 
-Exit codes: 0 ok, 2 bad input (pump file, ``--set``, option values, usage), 1 anything else.
-Bad input never prints a traceback; an unexpected error prints one line, and the traceback
-with ``GPJAX_PUMP_DEBUG=1``.
+Exit codes: 0 ok, 2 bad input (every :class:`~gpjax_pump.edges.InputError`: pump file,
+``--set``, bench file, option values, usage), 1 anything else. Bad input never prints a
+traceback; an unexpected error prints one line, and the traceback with ``GPJAX_PUMP_DEBUG=1``.
+XLA's native log lines (its "Very slow compile?" banner among them) stay off the terminal unless
+``GPJAX_PUMP_DEBUG=1``: see :func:`quiet_native_logs`.
 """
 
 from __future__ import annotations
@@ -23,14 +26,14 @@ from .common import (
     EXIT_ERROR,
     EXIT_OK,
     EXIT_USAGE,
-    UsageError,
+    InputError,
     emit,
     enable_compilation_cache,
     error_payload,
     info,
 )
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "build_parser", "main", "quiet_native_logs"]
 
 # The command modules, in the order ``--help`` lists them. Extend this tuple to add one.
 COMMANDS: tuple[str, ...] = (
@@ -47,9 +50,9 @@ COMMANDS: tuple[str, ...] = (
 
 _EPILOG = (
     "Pressures are gauge (bar) unless named _abs. Exit codes: 0 ok, 2 bad input, 1 other "
-    "errors (GPJAX_PUMP_DEBUG=1 shows the traceback). The JAX compilation cache lives in "
-    "$GPJAX_PUMP_CACHE_DIR (default $XDG_CACHE_HOME/gpjax_pump/jax or ~/.cache/gpjax_pump/jax); "
-    "--no-cache or GPJAX_PUMP_NO_CACHE=1 turns it off."
+    "errors (GPJAX_PUMP_DEBUG=1 shows the traceback, and XLA's own log lines). The JAX "
+    "compilation cache lives in $GPJAX_PUMP_CACHE_DIR (default $XDG_CACHE_HOME/gpjax_pump/jax "
+    "or ~/.cache/gpjax_pump/jax); --no-cache or GPJAX_PUMP_NO_CACHE=1 turns it off."
 )
 
 
@@ -90,8 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog="gpjax-pump",
-        description="Differentiable model of external spur-gear pumps: pump files, oil, "
-        "and (as they land) geometry, simulation, bearings, sweeps, bench data, calibration.",
+        description="Differentiable model of external spur-gear pumps: list and check pump "
+        "files, oil properties, a journal bearing, the geometry tables, one operating point, "
+        "a performance map, synthetic bench data and calibration against bench data.",
         epilog=_EPILOG,
     )
     parser.add_argument("--version", action="version", version=f"gpjax-pump {__version__}")
@@ -111,6 +115,24 @@ def _debug() -> bool:
     return os.environ.get("GPJAX_PUMP_DEBUG", "").strip() not in ("", "0")
 
 
+def quiet_native_logs() -> None:
+    """Keep XLA's native log lines below FATAL off stderr, unless ``GPJAX_PUMP_DEBUG=1``.
+
+    A cold run compiles the steady-state solve for minutes on purpose, and XLA's slow-compile
+    alarm (``xla/service/slow_operation_alarm.cc``) logs a framed "Very slow compile?" banner
+    at ERROR level after two minutes of it, which reads like a failure. ``TF_CPP_MIN_LOG_LEVEL``
+    is read when jaxlib loads, which importing :mod:`gpjax_pump` has already done, so the level
+    is set through JAX's ``jax_logging_level``, which lowers the native level at once (and
+    JAX's Python loggers with it). It is process-wide and leaves the compiled programs and the
+    cache keys alone; every problem of ours is reported by the command itself.
+    """
+    if _debug():
+        return
+    import jax
+
+    jax.config.update("jax_logging_level", "CRITICAL")
+
+
 def _one_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     first = text[0] if text else ""
@@ -119,8 +141,6 @@ def _one_line(exc: BaseException) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
-    from ..pump.errors import PumpFileError
-
     try:
         parser = build_parser()
     except Exception as exc:  # a broken command module: say which, in one line
@@ -139,11 +159,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_usage(sys.stderr)
         info(f"error: command {args.command!r} registered no handler")
         return EXIT_ERROR
-    # The folder (or None) also holds the built geometry of a pump (cli.common.geometry_of).
+    # The folder (or None) also holds the built geometry of a pump (cli.common.load_geometry).
     args.cache_dir = None if getattr(args, "no_cache", False) else enable_compilation_cache()
+    quiet_native_logs()
     try:
         code = handler(args)
-    except (PumpFileError, UsageError) as exc:
+    except InputError as exc:
         if getattr(args, "json", False):
             emit(args, error_payload(exc), "")
         for line in str(exc).splitlines():

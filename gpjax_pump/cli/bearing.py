@@ -12,70 +12,35 @@ import argparse
 import math
 
 from .. import units as u
-from .common import UsageError, add_json_option, emit
+from .common import UsageError, add_command, add_json_option, add_number_option, emit, table_lines
 
 __all__ = ["register", "run", "bearing_report"]
 
+HELP = "eccentricity, attitude, minimum film and friction of one journal bearing"
+DESCRIPTION = (
+    "Steady hydrodynamic journal bearing (fixed bushing, steady load): solve "
+    "Booker's steady mobility equations (thesis §4, Eq. 184-191) for the eccentricity "
+    "ratio and report the attitude angle, minimum film C(1-eps) and friction torque "
+    "(thesis Eq. 134-138, with the torque's factor R restored). Exit code 2 for invalid "
+    "option values. 'overloaded' is true when eps exceeds --eps-max (the load is not "
+    "carried with a safe film); eps is reported as it is."
+)
+
+# The required numbers of one bearing: option, metavar, help.
+_INPUTS = (
+    ("--load-N", "W", "load on this bearing [N] (>= 0)"),
+    ("--speed-rpm", "N", "journal speed [rev/min] (> 0)"),
+    ("--viscosity-Pa-s", "MU", "dynamic viscosity of the oil [Pa s] (> 0)"),
+    ("--diameter-mm", "D", "journal diameter [mm] (> 0)"),
+    ("--length-mm", "L", "bearing length [mm] (> 0)"),
+    ("--clearance-mm", "C", "radial clearance [mm] (> 0, below the journal radius)"),
+)
+
 
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "bearing",
-        help="eccentricity, attitude, minimum film and friction of one journal bearing",
-        description="Steady hydrodynamic journal bearing (fixed bushing, steady load): solve "
-        "Booker's steady mobility equations (thesis §4, Eq. 184-191) for the eccentricity "
-        "ratio and report the attitude angle, minimum film C(1-eps) and friction torque "
-        "(thesis Eq. 134-138, with the torque's factor R restored). Exit code 2 for invalid "
-        "option values. 'overloaded' is true when eps exceeds --eps-max (the load is not "
-        "carried with a safe film); eps is reported as it is.",
-    )
-    parser.add_argument(
-        "--load-N",
-        dest="load_N",
-        type=float,
-        required=True,
-        metavar="W",
-        help="load on this bearing [N] (>= 0)",
-    )
-    parser.add_argument(
-        "--speed-rpm",
-        dest="speed_rpm",
-        type=float,
-        required=True,
-        metavar="N",
-        help="journal speed [rev/min] (> 0)",
-    )
-    parser.add_argument(
-        "--viscosity-Pa-s",
-        dest="viscosity_Pa_s",
-        type=float,
-        required=True,
-        metavar="MU",
-        help="dynamic viscosity of the oil [Pa s] (> 0)",
-    )
-    parser.add_argument(
-        "--diameter-mm",
-        dest="diameter_mm",
-        type=float,
-        required=True,
-        metavar="D",
-        help="journal diameter [mm] (> 0)",
-    )
-    parser.add_argument(
-        "--length-mm",
-        dest="length_mm",
-        type=float,
-        required=True,
-        metavar="L",
-        help="bearing length [mm] (> 0)",
-    )
-    parser.add_argument(
-        "--clearance-mm",
-        dest="clearance_mm",
-        type=float,
-        required=True,
-        metavar="C",
-        help="radial clearance [mm] (> 0, below the journal radius)",
-    )
+    parser = add_command(subparsers, "bearing", run, HELP, DESCRIPTION)
+    for flag, metavar, text in _INPUTS:
+        add_number_option(parser, flag, text, metavar=metavar, required=True)
     parser.add_argument(
         "--model",
         choices=("short", "long"),
@@ -94,16 +59,14 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="long model: drop Booker's finite-length factor Pi (Eq. 174), i.e. "
         "the infinitely long bearing",
     )
-    parser.add_argument(
+    add_number_option(
+        parser,
         "--eps-max",
-        dest="eps_max",
-        type=float,
-        default=0.995,
+        "largest acceptable eccentricity ratio (default 0.995)",
         metavar="E",
-        help="largest acceptable eccentricity ratio (default 0.995)",
+        default=0.995,
     )
     add_json_option(parser)
-    parser.set_defaults(handler=run)
     return parser
 
 
@@ -234,13 +197,12 @@ def run(args: argparse.Namespace) -> int:
             ),
             ("Sommerfeld number", "inf (no load)" if s is None else f"{s:.4g}"),
         ]
-        width = max(len(r[0]) for r in rows)
         head = (
             f"journal bearing: W = {v['load_N']:g} N, n = {v['speed_rpm']:g} rpm, "
             f"mu = {v['viscosity_Pa_s']:g} Pa s, D = {v['diameter_mm']:g} mm, "
             f"L = {v['length_mm']:g} mm, C = {v['clearance_mm']:g} mm"
         )
-        return "\n".join([head] + [f"  {k:<{width}}  {val}" for k, val in rows])
+        return "\n".join([head] + table_lines(rows))
 
     emit(args, report, human)
     return 0

@@ -1,12 +1,12 @@
 """``gpjax-pump bench synth PUMP ...``: a synthetic bench file from the model.
 
-Flow (and torque, once the model gives one) on a grid of speeds x delivery pressures x
-temperatures, with the thesis bench's sensor noise (Table 16, one sigma) from a seeded
-``numpy.random.default_rng``, written as a performance CSV marked ``# synthetic: true``
-(:mod:`gpjax_pump.bench.synth`). Grid points where the model does not converge are reported on
-stderr and in the JSON (``dropped``) and left out of the file; the command still succeeds
-unless no point converged (exit 1). Grid values are lists ``a,b,c`` or ranges
-``start:stop:step`` (stop included when it lies on the grid), or both, comma separated.
+Flow and shaft torque on a grid of speeds x delivery pressures x temperatures, with the thesis
+bench's sensor noise (Table 16, one sigma) from a seeded ``numpy.random.default_rng``, written
+as a performance CSV marked ``# synthetic: true`` (:mod:`gpjax_pump.bench.synth`). Grid points
+where the model does not converge are reported on stderr and in the JSON (``dropped``) and left
+out of the file; the command still succeeds unless no point converged (exit 1). Grid values are
+lists ``a,b,c`` or ranges ``start:stop:step`` (stop included when it lies on the grid), or both,
+comma separated.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         "synth",
         help="write a synthetic performance CSV from the model, with the bench's sensor noise",
         description="Solve the model on speeds x delivery pressures x temperatures and write "
-        "the mean flow (and shaft torque, once the model gives it) as a performance CSV marked "
+        "the mean flow and the shaft torque as a performance CSV marked "
         "'# synthetic: true', with Gaussian sensor noise of the thesis bench (Table 16: flow "
         "0.75 L/min, torque 0.5 N m, one sigma) from numpy's default_rng(SEED), and the std "
         "columns. Choose the 'true' parameter values with --set. Points where the model does "
@@ -72,7 +72,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run_synth(args: argparse.Namespace) -> int:
-    from .. import simulate as sim
+    from .. import solver as sim
     from ..bench.synth import SynthError, check_grid, synthesize, write_synthetic
 
     speeds = parse_axis("--speeds-rpm", args.speeds_rpm)
@@ -122,7 +122,7 @@ def run_synth(args: argparse.Namespace) -> int:
         "points": data.n_points(),
         "grid_points": len(speeds) * len(pressures) * len(temps),
         "dropped": res.dropped,
-        "torque": res.has_torque,
+        "torque": data.torque is not None,
         "seed": args.seed,
         "noise": args.noise,
         "overrides": list(args.overrides),
@@ -130,9 +130,8 @@ def run_synth(args: argparse.Namespace) -> int:
         "seconds": time.perf_counter() - t0,
     }
     human = (
-        f"wrote {out}: {data.n_points()} synthetic points (flow"
-        + (", torque" if res.has_torque else "; no torque: the model gives none yet")
-        + f"), noise {args.noise}, seed {args.seed}"
+        f"wrote {out}: {data.n_points()} synthetic points (flow, torque), "
+        f"noise {args.noise}, seed {args.seed}"
         + (f", {len(res.dropped)} non-converged point(s) left out" if res.dropped else "")
     )
     emit(args, payload, human)

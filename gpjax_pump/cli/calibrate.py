@@ -1,12 +1,12 @@
 """``gpjax-pump calibrate PUMP --bench FILE.csv --fit KEYS``: fit pump-file keys to bench data.
 
-Weighted least squares of the model's mean flow (and shaft torque, when both the file and the
-model have it) against a performance CSV (docs/bench-formats.md), solved by Levenberg-Marquardt
-with the Jacobian by forward-mode AD (:mod:`gpjax_pump.calibrate`). Reports the fitted values
-with 1 sigma (Gauss-Newton covariance scaled by the residual variance), the correlation
-matrix, identifiability warnings naming the parameters, RMS residuals before and after. With
-``--out DIR`` it writes the calibrated pump file, the JSON report and the figures (model vs
-bench against pressure, per speed), each whole or not at all.
+Weighted least squares of the model's mean flow (and shaft torque, when the file has it) against
+a performance CSV (docs/bench-formats.md), solved by Levenberg-Marquardt with the Jacobian by
+forward-mode AD (:mod:`gpjax_pump.calibration`). Reports the fitted values with 1 sigma
+(Gauss-Newton covariance scaled by the residual variance), the correlation matrix,
+identifiability warnings naming the parameters, RMS residuals before and after. With ``--out
+DIR`` it writes the calibrated pump file, the JSON report and the figures (model vs bench
+against pressure, per speed), each whole or not at all.
 
 Exit codes: 0 fitted and converged, 2 bad input (unknown or non-numeric --fit key, bad bounds,
 a bench file that breaks the format), 1 anything else, including a fit that did not converge.
@@ -15,9 +15,9 @@ a bench file that breaks the format), 1 anything else, including a fit that did 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
+from ..edges import check_output_dir
 from .common import (
     UsageError,
     add_json_option,
@@ -28,7 +28,7 @@ from .common import (
     load_pump_from_args,
     programs_dir,
     staged_files,
-    to_jsonable,
+    write_json,
 )
 
 __all__ = ["register", "run"]
@@ -80,8 +80,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import calibrate as cal
-    from ..bench.io import BenchFileError, load_performance_csv
+    from .. import calibration as cal
+    from ..bench import BenchFileError, load_performance_csv
 
     keys = cal.check_fit_keys(args.fit.split(","))
     bounds = cal.parse_bounds(args.bounds)
@@ -95,18 +95,14 @@ def run(args: argparse.Namespace) -> int:
         bad = [t for t in targets if t not in ("flow", "torque")]
         if bad or not targets:
             raise UsageError(f"--targets {args.targets!r}: allowed: flow, torque or flow,torque")
-    out = None
-    if args.out is not None:
-        from .geometry import _output_dir
-
-        out = _output_dir("--out", args.out)[0]
+    out = None if args.out is None else check_output_dir("--out", args.out)[0]
     try:
         data = load_performance_csv(args.bench)
     except BenchFileError as e:
         raise UsageError(str(e)) from None
     pump, pump_warnings = load_pump_from_args(args, echo_warnings=True)
     # Bounds and targets are checked here, before the geometry is built.
-    cal._bounds_for(pump, keys, bounds)
+    cal.bounds_for(pump, keys, bounds)
     if targets:
         for t in targets:
             if getattr(data, t) is None:
@@ -130,23 +126,13 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             emit(args, {"error": {"type": "CalibrationError", "message": str(e)}}, "")
         return 1
-    payload = {
-        "pump": pump.name,
-        "source": str(args.pump),
-        "bench": str(args.bench),
-        "overrides": list(args.overrides),
-        **res.to_dict(),
-        "pump_warnings": pump_warnings,
-        "pump_file": None,
-        "files": [],
-    }
+    files = []
+    pump_file = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         stem = (pump.name or Path(str(args.pump)).stem or "pump").replace("/", "_")
-        pump_file = out / f"{stem}-calibrated.toml"
-        res.write_pump(pump_file)
-        payload["pump_file"] = str(pump_file)
-        files = [str(pump_file)]
+        pump_file = str(res.write_pump(out / f"{stem}-calibrated.toml"))
+        files = [pump_file]
         if not args.no_plots:
             from ..plots.calibrate import calibration_figures
 
@@ -157,51 +143,24 @@ def run(args: argparse.Namespace) -> int:
                 ),
                 prefix="calibrate",
             )
-        payload["files"] = files + [str(out / "calibration.json")]
-        from ..bench.io import _atomic_write
-
-        _atomic_write(
-            out / "calibration.json",
-            json.dumps(to_jsonable(payload), indent=1, allow_nan=False) + "\n",
-        )
+        files.append(str(out / "calibration.json"))
+    payload = res.report(
+        pump=pump.name,
+        source=str(args.pump),
+        bench=str(args.bench),
+        overrides=args.overrides,
+        pump_warnings=pump_warnings,
+        pump_file=pump_file,
+        files=files,
+    )
+    if out is not None:
+        write_json(out / "calibration.json", payload, indent=1)
 
     def human() -> str:
-        lines = [
-            f"calibration of {pump.name} against {args.bench}"
-            + (" (SYNTHETIC data)" if res.synthetic_data else ""),
-            f"converged: {res.converged} ({res.reason}), {res.iterations} iterations, "
-            f"{res.evaluations} evaluations, {res.seconds:.1f} s",
-            "parameter                              value        1 sigma      initial",
-        ]
-        for k, p in res.parameters().items():
-            lines.append(
-                f"  {k:<36} {p['value']:<12.6g} {p['std']:<12.3g} {p['initial']:<12.6g} {p['unit']}"
-            )
-        if len(res.keys) > 1:
-            lines.append("correlation:")
-            for i, k in enumerate(res.keys):
-                row = " ".join(f"{res.correlation[i, j]:+.3f}" for j in range(len(res.keys)))
-                lines.append(f"  {k:<36} {row}")
-
-        def fmt(x):
-            return "n/a" if x is None else f"{x:.4g}"
-
-        lines.append(
-            f"RMS flow residual: {fmt(res.rms_flow_lpm_before)} -> "
-            f"{fmt(res.rms_flow_lpm_after)} L/min"
-        )
-        if res.rms_torque_Nm_before is not None:
-            lines.append(
-                f"RMS torque residual: {fmt(res.rms_torque_Nm_before)} -> "
-                f"{fmt(res.rms_torque_Nm_after)} N m"
-            )
-        lines += [f"uncertainty: {d}" for d in res.uncertainty_descriptions]
-        lines += [f"warning: {w}" for w in res.warnings]
-        if payload["files"]:
-            lines += [f"wrote {f}" for f in payload["files"]]
-        else:
-            lines.append("(no files written; give --out DIR for the pump file and figures)")
-        return "\n".join(lines)
+        text = res.to_text(pump=pump.name, bench=args.bench, files=files)
+        if not files:
+            text += "\n(no files written; give --out DIR for the pump file and figures)"
+        return text
 
     emit(args, payload, human)
     return 0 if res.converged else 1

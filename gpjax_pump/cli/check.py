@@ -7,20 +7,27 @@ import math
 
 from .. import units as u
 from ..pump.validation import summarize
-from .common import add_json_option, add_pump_argument, emit, load_pump_from_args
+from .common import (
+    add_command,
+    add_json_option,
+    add_pump_argument,
+    emit,
+    load_pump_for_summary,
+    table_lines,
+)
+
+HELP = "validate a pump (name or file) and summarise its gears"
+DESCRIPTION = (
+    "Load a pump, check every key (types, units, ranges) and its physical "
+    "consistency, and print the closed-form gear quantities. Exit code 2 and one line per "
+    "problem, naming its key, when the pump is invalid."
+)
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "check",
-        help="validate a pump (name or file) and summarise its gears",
-        description="Load a pump, check every key (types, units, ranges) and its physical "
-        "consistency, and print the closed-form gear quantities. Exit code 2 and one line per "
-        "problem, naming its key, when the pump is invalid.",
-    )
+    parser = add_command(subparsers, "check", run, HELP, DESCRIPTION)
     add_pump_argument(parser)
     add_json_option(parser)
-    parser.set_defaults(handler=run)
     return parser
 
 
@@ -60,8 +67,7 @@ def summary_values(pump) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    # The human summary lists the warnings itself; with --json they also go to stderr.
-    pump, warnings = load_pump_from_args(args, echo_warnings=bool(args.json))
+    pump, warnings = load_pump_for_summary(args)
     values = summary_values(pump)
     payload = {
         "source": str(args.pump),
@@ -93,9 +99,8 @@ def run(args: argparse.Namespace) -> int:
             ("bearings", f"{v['bearing_model']}, L/D = {v['bearing_L_over_D']:.3g}"),
             ("warnings", "none" if not warnings else f"{len(warnings)} (below)"),
         ]
-        width = max(len(r[0]) for r in rows)
         lines = [f"{pump.name}: {pump.description}" if pump.description else pump.name]
-        lines += [f"  {k:<{width}}  {val}" for k, val in rows]
+        lines += table_lines(rows)
         lines += [f"  warning: {w}" for w in warnings]
         lines.append("valid: the pump file passed every check")
         return "\n".join(lines)

@@ -2,8 +2,13 @@
 
 Output rules: with ``--json`` a command prints exactly one JSON object on stdout and nothing
 else (progress and warnings go to stderr); without it, a short human summary. Exit codes: 0 ok,
-2 bad input (:class:`~gpjax_pump.pump.errors.PumpFileError`, :class:`UsageError`, argparse
-errors), 1 anything else.
+2 bad input (every :class:`~gpjax_pump.edges.InputError`: pump and bench files, option values,
+usage; and argparse errors), 1 anything else.
+
+A command module builds its parser from the helpers here (:func:`add_command`,
+:func:`add_pump_argument`, :func:`add_json_option`, :func:`add_number_option`,
+:func:`add_grid_options`, :func:`add_suction_option`, :func:`add_plot_option`), so an option
+shared by several commands is defined once, with one spelling, default and help text.
 """
 
 from __future__ import annotations
@@ -11,45 +16,59 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import shutil
 import sys
-import tempfile
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from .._cache import cache_dir, cache_disabled_by_env, enable_compilation_cache
+from .. import enable_compilation_cache
+from ..edges import (
+    InputError,
+    UsageError,
+    atomic_write_text,
+    check_output_dir,
+    check_output_file,
+    staged_files,
+)
 from ..pump.errors import PumpFileError
 
 __all__ = [
     "EXIT_OK",
     "EXIT_ERROR",
     "EXIT_USAGE",
+    "GRID_AXES",
+    "InputError",
     "UsageError",
-    "parse_axis",
-    "staged_files",
-    "geometry_of",
-    "programs_dir",
+    "add_command",
+    "add_grid_options",
     "add_json_option",
-    "add_set_option",
+    "add_number_option",
+    "add_plot_option",
     "add_pump_argument",
-    "load_pump_from_args",
+    "add_set_option",
+    "add_suction_option",
+    "check_output_dir",
+    "check_output_file",
     "emit",
-    "info",
-    "to_jsonable",
-    "error_payload",
     "enable_compilation_cache",
-    "cache_dir",
-    "cache_disabled_by_env",
+    "error_payload",
+    "geometry_of",
+    "grid_of",
+    "info",
+    "load_geometry",
+    "load_pump_for_summary",
+    "load_pump_from_args",
+    "optional_output_dir",
+    "parse_axis",
+    "programs_dir",
+    "staged_files",
+    "table_lines",
+    "to_jsonable",
+    "write_json",
 ]
 
 EXIT_OK = 0
 EXIT_ERROR = 1
 EXIT_USAGE = 2
-
-
-class UsageError(ValueError):
-    """A command-line value that makes no sense (exit code 2, one line, no traceback)."""
 
 
 # More points than this on one axis is almost surely a typo in the step.
@@ -110,40 +129,26 @@ def parse_axis(option: str, text: str) -> list[float]:
     return out
 
 
-def staged_files(folder, draw: Callable[[Path], Iterable], prefix: str = "gpjax-pump") -> list:
-    """Run ``draw(stage)``, which writes files into a hidden staging folder inside ``folder``
-    and returns their paths, then move them into ``folder`` only once all are written: a
-    failure half-way leaves none of them behind. Returns the final paths (as strings)."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{prefix}.", dir=folder))
-    try:
-        made = list(draw(stage))
-        final = []
-        for path in made:
-            target = folder / Path(path).name
-            os.replace(path, target)
-            final.append(str(target))
-        return final
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
-
-
-def geometry_of(args: argparse.Namespace, pump):
-    """The pump's built geometry: from the disk cache beside the compilation cache when that is
-    on (a second run of the same pump skips the build, :mod:`gpjax_pump.geometry.store`), else
-    built here."""
+def load_geometry(args: argparse.Namespace, pump) -> tuple:
+    """The pump's built geometry and whether it was loaded: from the disk cache beside the
+    compilation cache when that is on (a second run of the same pump skips the build,
+    :mod:`gpjax_pump.geometry.store`), else built here. Returns ``(geometry, loaded)``."""
     folder = getattr(args, "cache_dir", None)
     if folder is None:
         from ..geometry.build import build_geometry
 
-        return build_geometry(pump)
+        return build_geometry(pump), False
     from ..geometry.store import load_or_build
 
     geo, loaded = load_or_build(pump, Path(folder) / "geometry")
     if loaded and not getattr(args, "json", False):
         info("geometry tables loaded from the cache")
-    return geo
+    return geo, loaded
+
+
+def geometry_of(args: argparse.Namespace, pump):
+    """The pump's built geometry, loaded or built as :func:`load_geometry` says."""
+    return load_geometry(args, pump)[0]
 
 
 def programs_dir(args: argparse.Namespace) -> Path | None:
@@ -153,13 +158,40 @@ def programs_dir(args: argparse.Namespace) -> Path | None:
     return None if folder is None else Path(folder) / "exported"
 
 
-def add_json_option(parser: argparse.ArgumentParser) -> None:
-    """``--json``: print exactly one JSON object on stdout instead of the human summary."""
-    parser.add_argument(
-        "--json",
-        action="store_true",
-        help="print exactly one JSON object on stdout (messages go to stderr)",
-    )
+# --- parsers and options ----------------------------------------------------------------------
+
+
+def add_command(
+    subparsers, name: str, handler: Callable | None, help: str, description: str
+) -> argparse.ArgumentParser:
+    """A command's parser under ``subparsers``, with its one-line ``help`` (in the list of
+    commands), its ``description`` (atop its own ``--help``) and its ``handler`` (None: the
+    command only groups sub-commands, each with its own)."""
+    parser = subparsers.add_parser(name, help=help, description=description)
+    if handler is not None:
+        parser.set_defaults(handler=handler)
+    return parser
+
+
+def add_json_option(parser: argparse.ArgumentParser, *, inherited: bool = False) -> None:
+    """``--json``: print exactly one JSON object on stdout instead of the human summary.
+
+    ``inherited``: on a sub-command of a command that has ``--json`` too; its default is then
+    left out, so ``--json`` before the sub-command still counts.
+    """
+    if inherited:
+        parser.add_argument(
+            "--json",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="print exactly one JSON object on stdout",
+        )
+    else:
+        parser.add_argument(
+            "--json",
+            action="store_true",
+            help="print exactly one JSON object on stdout (messages go to stderr)",
+        )
 
 
 def add_set_option(parser: argparse.ArgumentParser) -> None:
@@ -185,6 +217,68 @@ def add_pump_argument(parser: argparse.ArgumentParser) -> None:
     add_set_option(parser)
 
 
+def add_number_option(
+    parser: argparse.ArgumentParser,
+    flag: str,
+    help: str,
+    *,
+    metavar: str | None = None,
+    default: float | None = None,
+    required: bool = False,
+) -> None:
+    """A float option ``flag`` (its value checked by the command, which names the flag)."""
+    parser.add_argument(
+        flag, type=float, required=required, default=default, metavar=metavar, help=help
+    )
+
+
+def add_suction_option(parser: argparse.ArgumentParser) -> None:
+    """``--suction-bar``: the suction pressure, gauge, default 0."""
+    add_number_option(
+        parser, "--suction-bar", "suction pressure [bar gauge] (default 0)", default=0.0
+    )
+
+
+# The axes of a grid of operating points: option, what it holds, an example.
+GRID_AXES: tuple[tuple[str, str, str], ...] = (
+    ("--speeds-rpm", "shaft speeds [rpm]", "1000:3500:500"),
+    ("--pressures-bar", "delivery pressures [bar gauge]", "50:250:50"),
+    ("--temperatures-c", "oil temperatures [degC]", "30,60"),
+)
+
+
+def add_grid_options(
+    parser: argparse.ArgumentParser, *, metavar: str = "AXIS", examples: bool = True
+) -> None:
+    """The three required axes of :data:`GRID_AXES` (values as :func:`parse_axis` reads them),
+    their help with an example unless ``examples`` is false."""
+    for flag, what, example in GRID_AXES:
+        text = f"{what}, e.g. {example}" if examples else what
+        parser.add_argument(flag, required=True, metavar=metavar, help=text)
+
+
+def grid_of(args: argparse.Namespace) -> tuple[list[float], list[float], list[float]]:
+    """The speeds, pressures and temperatures of :func:`add_grid_options`' options, parsed."""
+    speeds, pressures, temps = (
+        parse_axis(flag, getattr(args, flag[2:].replace("-", "_"))) for flag, _, _ in GRID_AXES
+    )
+    return speeds, pressures, temps
+
+
+def add_plot_option(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--plot DIR``: draw the command's figures into DIR (see :func:`optional_output_dir`)."""
+    parser.add_argument("--plot", metavar="DIR", default=None, help=help)
+
+
+def optional_output_dir(option: str, value: str | None) -> Path | None:
+    """The folder an output option names, checked before any work
+    (:func:`~gpjax_pump.edges.check_output_dir`), or None when the option was not given."""
+    return check_output_dir(option, value)[0] if value else None
+
+
+# --- loading the pump ---------------------------------------------------------------------------
+
+
 def load_pump_from_args(args: argparse.Namespace, *, echo_warnings: bool = True):
     """Load ``args.pump`` with ``args.overrides``; print consistency warnings to stderr.
 
@@ -198,6 +292,21 @@ def load_pump_from_args(args: argparse.Namespace, *, echo_warnings: bool = True)
         for text in warnings:
             info(f"warning: {text}")
     return pump, warnings
+
+
+def load_pump_for_summary(args: argparse.Namespace):
+    """:func:`load_pump_from_args` for a command whose human summary lists the warnings itself:
+    they go to stderr only under ``--json``."""
+    return load_pump_from_args(args, echo_warnings=bool(getattr(args, "json", False)))
+
+
+# --- output -------------------------------------------------------------------------------------
+
+
+def table_lines(rows: Sequence[tuple[str, str]], indent: str = "  ") -> list[str]:
+    """``rows`` of (label, value) as lines, the values aligned in one column."""
+    width = max(len(label) for label, _ in rows)
+    return [f"{indent}{label:<{width}}  {value}" for label, value in rows]
 
 
 def info(message: str) -> None:
@@ -230,6 +339,13 @@ def emit(args: argparse.Namespace, payload: Mapping, human: str | Callable[[], s
         text = human() if callable(human) else human
         sys.stdout.write(text.rstrip("\n") + "\n")
     sys.stdout.flush()
+
+
+def write_json(path, payload: Mapping, *, indent: int | None = 2) -> Path:
+    """Write ``payload`` (through :func:`to_jsonable`) as a JSON file, whole or not at all
+    (:func:`~gpjax_pump.edges.atomic_write_text`). Returns the path."""
+    text = json.dumps(to_jsonable(payload), indent=indent, allow_nan=False) + "\n"
+    return atomic_write_text(path, text)
 
 
 def error_payload(exc: BaseException) -> dict:

@@ -1,49 +1,64 @@
 """``gpjax-pump geometry PUMP``: build the geometry tables and summarise them.
 
 Builds the tooth profile, the mesh tables over the shaft angle and the housing bores of a pump
-(:func:`gpjax_pump.geometry.build.build_geometry`), and prints what they give next to the
-closed forms of identical involute gears: the displacement and the kinematic flow irregularity
-from the tables and from V = 2 pi b (r_a^2 - r_w^2 - p_b^2/12), the gear radii, the working
-pressure angle, contact ratio and backlash, and the extreme chamber volumes. ``--profile-csv``
-writes one tooth's profile, ``--plot`` draws the figures of :mod:`gpjax_pump.plots.geometry`.
+(:func:`gpjax_pump.geometry.build.build_geometry`), or loads them from the geometry store beside
+the compilation cache when this pump was built before (:mod:`gpjax_pump.geometry.store`, as
+``simulate`` does), and prints :func:`gpjax_pump.geometry.report.geometry_report`: the
+displacement and the kinematic flow irregularity from the tables and from
+V = 2 pi b (r_a^2 - r_w^2 - p_b^2/12), the gear radii, the working pressure angle, contact ratio
+and backlash, and the extreme chamber volumes. ``--profile-csv`` writes one tooth's profile,
+``--plot`` draws the figures of :mod:`gpjax_pump.plots.geometry`.
 
-Output paths are checked before the (slow) build; every file is written under a temporary name
-and renamed into place only once all of them are complete, so a failure leaves nothing behind.
+Output paths are checked before the (slow) build. Each file is written whole or not at all: the
+figures are drawn into a hidden folder and moved in once all are complete, and the profile is
+written only after the last figure is drawn, so a failure while drawing leaves neither behind.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from .. import units as u
-from .common import UsageError, add_json_option, add_pump_argument, emit, info, load_pump_from_args
+from ..edges import atomic_write_bytes
+from .common import (
+    add_command,
+    add_json_option,
+    add_plot_option,
+    add_pump_argument,
+    check_output_file,
+    emit,
+    info,
+    load_geometry,
+    load_pump_for_summary,
+    optional_output_dir,
+    staged_files,
+    table_lines,
+)
 
-__all__ = ["register", "run", "geometry_report"]
+__all__ = ["register", "run"]
+
+
+HELP = "build a pump's geometry tables: displacement, flow irregularity, radii, plots"
+DESCRIPTION = (
+    "Build the tooth profile and the mesh tables of a pump (name or file) and "
+    "compare the displacement and kinematic flow irregularity from the tables with the "
+    "closed forms of identical involute gears (V = 2 pi b (r_a^2 - r_w^2 - p_b^2/12)). "
+    "The first build in a process compiles for about a minute; the tables are kept beside "
+    "the persistent compilation cache, so a later run of the same pump loads them "
+    "(build_seconds is then the time to load them). Exit code 2 for an invalid pump or "
+    "output path; files are written whole or not at all."
+)
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "geometry",
-        help="build a pump's geometry tables: displacement, flow irregularity, radii, plots",
-        description="Build the tooth profile and the mesh tables of a pump (name or file) and "
-        "compare the displacement and kinematic flow irregularity from the tables with the "
-        "closed forms of identical involute gears (V = 2 pi b (r_a^2 - r_w^2 - p_b^2/12)). "
-        "The first build in a process compiles for about a minute (the persistent compilation "
-        "cache shortens later runs). Exit code 2 for an invalid pump or output path; files are "
-        "written whole or not at all.",
-    )
+    parser = add_command(subparsers, "geometry", run, HELP, DESCRIPTION)
     add_pump_argument(parser)
     add_json_option(parser)
-    parser.add_argument(
-        "--plot",
-        metavar="DIR",
-        default=None,
-        help="draw the figures (gear pair, mesh angles, volumes, openings, gaps) as PNG files "
+    add_plot_option(
+        parser,
+        "draw the figures (gear pair, mesh angles, volumes, openings, gaps) as PNG files "
         "into DIR (created if missing; existing figures of the same name are replaced)",
     )
     parser.add_argument(
@@ -54,109 +69,10 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="write one tooth's profile (both flanks, root to root) as x_mm,y_mm,segment "
         "(root, fillet, involute, tip) to FILE (replaced if it exists)",
     )
-    parser.set_defaults(handler=run)
     return parser
 
 
-# --- output paths ---------------------------------------------------------------------------
-
-
-def _writable_folder(option: str, value: str, folder: Path) -> None:
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise UsageError(f"{option} {value}: invalid; allowed: a path in a writable folder")
-
-
-def _output_file(option: str, value: str) -> Path:
-    """A file to write: not a folder, in an existing writable folder."""
-    path = Path(value)
-    if path.is_dir():
-        raise UsageError(f"{option} {value}: is a folder; allowed: a file path")
-    parent = path.parent
-    if not parent.is_dir():
-        raise UsageError(f"{option} {value}: the folder {parent} does not exist")
-    _writable_folder(option, value, parent)
-    return path
-
-
-def _output_dir(option: str, value: str) -> tuple[Path, Path]:
-    """A folder to write into, and its nearest existing ancestor (itself when it exists)."""
-    path = Path(value)
-    if path.exists() and not path.is_dir():
-        raise UsageError(f"{option} {value}: exists and is not a folder; allowed: a folder")
-    anchor = path
-    while not anchor.exists():
-        anchor = anchor.parent
-    if not anchor.is_dir():
-        raise UsageError(f"{option} {value}: {anchor} is not a folder; allowed: a folder path")
-    _writable_folder(option, value, anchor)
-    return path, anchor
-
-
-# --- the report -------------------------------------------------------------------------------
-
-
-def geometry_report(pump, geometry, build_seconds: float | None = None) -> dict:
-    """The geometry command's numbers as a JSON-able dict (engineering units in the key names).
-
-    From the tables: the displacement (z times the trapped pair's swing, see
-    :mod:`gpjax_pump.geometry.kinematics`), the kinematic flow irregularity and the reference
-    chamber's extreme volumes, at the nominal centre distance. Closed forms from
-    :mod:`gpjax_pump.geometry.involute`.
-    """
-    import numpy as np
-
-    from ..geometry import involute as inv
-    from ..geometry import kinematics
-
-    g = pump.gears
-    z = g.teeth
-    m, alpha, x, cd, width = g.module, g.pressure_angle, g.profile_shift, g.centre_distance, g.width
-    t = geometry.tables
-    r_a = float(geometry.r_a)
-    displacement = float(geometry.displacement)
-    closed = float(inv.displacement_closed_form(cd, m, z, alpha, r_a, width))
-    v1 = np.asarray(t.column("volume_1"))
-    pair, _ = kinematics.pair_volume(t)
-    profile = geometry.setup.profile
-    return {
-        "name": pump.name,
-        "teeth": z,
-        "module_mm": float(m) / u.MM,
-        "pressure_angle_deg": float(alpha) / u.DEG,
-        "profile_shift": float(x),
-        "width_mm": float(width) / u.MM,
-        "centre_distance_mm": float(cd) / u.MM,
-        "displacement_cc": displacement / u.CC,
-        "displacement_closed_form_cc": closed / u.CC,
-        "displacement_deviation_pct": 100.0 * (displacement / closed - 1.0),
-        # Eq. 102 taken literally (each tooth space on its own): the theoretical flow of
-        # `simulate` (see gpjax_pump.geometry.kinematics.sealed_displacement).
-        "displacement_eq102_cc": float(geometry.sealed_displacement) / u.CC,
-        "flow_irregularity": float(kinematics.flow_irregularity(t)),
-        "flow_irregularity_closed_form": float(
-            inv.flow_irregularity_closed_form(cd, m, z, alpha, r_a)
-        ),
-        "tip_radius_mm": r_a / u.MM,
-        "root_radius_mm": float(geometry.r_root) / u.MM,
-        "base_radius_mm": float(geometry.r_base) / u.MM,
-        "form_radius_mm": float(profile.r_form) / u.MM,
-        "working_pitch_radius_mm": 0.5 * float(cd) / u.MM,
-        "working_pressure_angle_deg": float(geometry.working_pressure_angle(g)) / u.DEG,
-        "contact_ratio": float(inv.contact_ratio(cd, m, z, alpha, r_a)),
-        "backlash_mm": float(inv.circumferential_backlash(cd, m, z, alpha, x)) / u.MM,
-        "normal_backlash_mm": float(inv.normal_backlash(cd, m, z, alpha, x)) / u.MM,
-        "tip_land_mm": 2.0 * r_a * float(geometry.tip_half_angle) / u.MM,
-        "undercut": bool(profile.undercut),
-        "chamber_volume_max_mm3": float(v1.max()) / u.MM**3,
-        "chamber_volume_min_mm3": float(v1.min()) / u.MM**3,
-        "pair_volume_min_mm3": float(np.min(np.asarray(pair))) / u.MM**3,
-        "table_points": t.points,
-        "centre_distance_nodes": len(t.offsets),
-        "build_seconds": build_seconds,
-    }
-
-
-def _human(report: dict, description: str, warnings: list[str], files: dict) -> str:
+def _human(report: dict, description: str, warnings: list[str], files: dict, loaded: bool) -> str:
     v = report
     rows = [
         ("teeth z, module", f"{v['teeth']}, {v['module_mm']:.4g} mm"),
@@ -197,12 +113,11 @@ def _human(report: dict, description: str, warnings: list[str], files: dict) -> 
         (
             "tables",
             f"{v['table_points']} angles x {v['centre_distance_nodes']} centre distances, "
-            f"built in {v['build_seconds']:.1f} s",
+            f"{'loaded from the cache' if loaded else 'built'} in {v['build_seconds']:.1f} s",
         ),
     ]
-    width = max(len(r[0]) for r in rows)
     lines = [f"{v['name']}: {description}" if description else v["name"]]
-    lines += [f"  {k:<{width}}  {val}" for k, val in rows]
+    lines += table_lines(rows)
     lines += [f"  warning: {w}" for w in warnings]
     if files["profile_csv"]:
         lines.append(f"wrote {files['profile_csv']}")
@@ -214,71 +129,61 @@ def _human(report: dict, description: str, warnings: list[str], files: dict) -> 
 # --- the command ------------------------------------------------------------------------------
 
 
-def _stage_profile(profile, final: Path) -> str:
+def _profile_csv_bytes(profile) -> bytes:
+    # write_profile_csv writes to a path: a scratch file, whose bytes then reach the target
+    # whole or not at all.
     from ..geometry.rack import write_profile_csv
 
-    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
-    os.close(fd)
-    try:
-        write_profile_csv(profile, tmp)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp's 0600 would outlive the rename
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    return tmp
+    with tempfile.TemporaryDirectory(prefix="gpjax-pump-") as scratch:
+        return write_profile_csv(profile, Path(scratch) / "profile.csv").read_bytes()
 
 
 def run(args: argparse.Namespace) -> int:
-    # The human summary lists the warnings itself; with --json they also go to stderr.
-    pump, warnings = load_pump_from_args(args, echo_warnings=bool(args.json))
-    csv_path = _output_file("--profile-csv", args.profile_csv) if args.profile_csv else None
-    plot_dir, plot_anchor = _output_dir("--plot", args.plot) if args.plot else (None, None)
+    pump, warnings = load_pump_for_summary(args)
+    csv_path = check_output_file("--profile-csv", args.profile_csv) if args.profile_csv else None
+    plot_dir = optional_output_dir("--plot", args.plot)
 
     import jax
 
-    from ..geometry.build import build_geometry
+    from ..geometry.report import geometry_report
 
-    info(
-        f"building the geometry tables of {pump.name or args.pump} "
-        f"({pump.numerics.table_points} angles x {pump.numerics.centre_distance_nodes} centre "
-        "distances; the first build in a process compiles, about a minute)"
-    )
+    name = pump.name or args.pump
+    numerics = pump.numerics
+    size = f"{numerics.table_points} angles x {numerics.centre_distance_nodes} centre distances"
+    slow = "the first build in a process compiles, about a minute"
+    if getattr(args, "cache_dir", None) is None:
+        info(f"building the geometry tables of {name} ({size}; {slow})")
+    else:
+        info(
+            f"the geometry tables of {name} ({size}): from the cache if this pump was built "
+            f"before, else built now ({slow})"
+        )
     start = time.perf_counter()
-    geometry = build_geometry(pump)
+    geometry, loaded = load_geometry(args, pump)
     jax.block_until_ready(geometry.tables.values)
     build_seconds = time.perf_counter() - start
     report = geometry_report(pump, geometry, build_seconds)
 
     files: dict = {"profile_csv": None, "plots": []}
-    staged_csv = None
-    stage_dir = None
-    try:
-        if csv_path is not None:
-            staged_csv = _stage_profile(geometry.setup.profile, csv_path)
-        if plot_dir is not None:
-            from ..plots.geometry import geometry_figures
+    profile = _profile_csv_bytes(geometry.setup.profile) if csv_path is not None else None
 
-            info(f"drawing the geometry figures into {plot_dir}")
-            stage_dir = Path(tempfile.mkdtemp(prefix=".gpjax-pump-plots.", dir=plot_anchor))
-            drawn = geometry_figures(geometry, stage_dir, name=pump.name or str(args.pump))
-        # Everything is complete: move it into place.
-        if staged_csv is not None:
-            os.replace(staged_csv, csv_path)
-            staged_csv = None
+    def write_profile() -> None:
+        if profile is not None:
+            atomic_write_bytes(csv_path, profile)
             files["profile_csv"] = str(csv_path)
-        if stage_dir is not None:
-            plot_dir.mkdir(parents=True, exist_ok=True)
-            for path in drawn:
-                target = plot_dir / path.name
-                os.replace(path, target)
-                files["plots"].append(str(target))
-    finally:
-        if staged_csv is not None and os.path.exists(staged_csv):
-            os.unlink(staged_csv)
-        if stage_dir is not None:
-            shutil.rmtree(stage_dir, ignore_errors=True)
+
+    if plot_dir is None:
+        write_profile()
+    else:
+        from ..plots.geometry import geometry_figures
+
+        def draw(stage):
+            info(f"drawing the geometry figures into {plot_dir}")
+            drawn = geometry_figures(geometry, stage, name=str(name))
+            write_profile()  # once every figure is drawn, before they are moved in
+            return drawn
+
+        files["plots"] = staged_files(plot_dir, draw, prefix="gpjax-pump-plots")
 
     payload = {
         "source": str(args.pump),
@@ -287,5 +192,5 @@ def run(args: argparse.Namespace) -> int:
         "files": files,
         "warnings": warnings,
     }
-    emit(args, payload, lambda: _human(report, pump.description, warnings, files))
+    emit(args, payload, lambda: _human(report, pump.description, warnings, files, loaded))
     return 0

@@ -6,43 +6,51 @@ import argparse
 import math
 
 from .. import units as u
-from .common import UsageError, add_json_option, emit
+from .common import UsageError, add_command, add_json_option, add_number_option, emit, table_lines
+
+# The JSON gives the properties to this many significant digits: the float arithmetic of the
+# model leaves noise below them (46.00000000000006 cSt for 46). The summary rounds further.
+DIGITS = 12
+
+
+HELP = "viscosity, density and bulk modulus of the ISO VG 46 oil"
+DESCRIPTION = (
+    "Properties of the ISO VG 46 mineral oil with entrained air at one "
+    "temperature and gauge pressure (gpjax_pump.fluid). With --json the viscosities, "
+    "densities, bulk moduli and the Barus coefficient are rounded to 12 significant "
+    "digits, below which the arithmetic leaves only noise (46.0 cSt at 40 degC, not "
+    "46.00000000000006)."
+)
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "oil",
-        help="viscosity, density and bulk modulus of the ISO VG 46 oil",
-        description="Properties of the ISO VG 46 mineral oil with entrained air at one "
-        "temperature and gauge pressure (gpjax_pump.fluid).",
+    parser = add_command(subparsers, "oil", run, HELP, DESCRIPTION)
+    add_number_option(
+        parser, "--temperature-c", "oil temperature [degC]", metavar="T", required=True
     )
-    parser.add_argument(
-        "--temperature-c", type=float, required=True, metavar="T", help="oil temperature [degC]"
-    )
-    parser.add_argument(
+    add_number_option(
+        parser,
         "--pressure-bar",
-        type=float,
-        default=0.0,
+        "gauge pressure [bar] (default 0: atmospheric)",
         metavar="P",
-        help="gauge pressure [bar] (default 0: atmospheric)",
+        default=0.0,
     )
-    parser.add_argument(
+    add_number_option(
+        parser,
         "--air-content",
-        type=float,
-        default=0.001,
-        metavar="A",
-        help="entrained air volume fraction at atmospheric pressure "
+        "entrained air volume fraction at atmospheric pressure "
         "(default 0.001, the thesis's 0.1 %%)",
+        metavar="A",
+        default=0.001,
     )
-    parser.add_argument(
+    add_number_option(
+        parser,
         "--polytropic-index",
-        type=float,
-        default=1.4,
+        "polytropic index of the air (default 1.4)",
         metavar="N",
-        help="polytropic index of the air (default 1.4)",
+        default=1.4,
     )
     add_json_option(parser)
-    parser.set_defaults(handler=run)
     return parser
 
 
@@ -64,12 +72,7 @@ def run(args: argparse.Namespace) -> int:
     oil = iso_vg46(air_content=args.air_content, polytropic_index=args.polytropic_index)
     t = u.degc_to_kelvin(args.temperature_c)
     p = args.pressure_bar * u.BAR
-    payload = {
-        "oil": oil.name,
-        "temperature_degC": args.temperature_c,
-        "pressure_bar": args.pressure_bar,
-        "air_content": args.air_content,
-        "polytropic_index": args.polytropic_index,
+    properties = {
         "kinematic_viscosity_cSt": float(oil.kinematic_viscosity(p, t)) / u.CST,
         "dynamic_viscosity_Pa_s": float(oil.dynamic_viscosity(p, t)),
         "density_kg_m3": float(oil.density(p, t)),
@@ -78,9 +81,17 @@ def run(args: argparse.Namespace) -> int:
         "liquid_bulk_modulus_bar": float(oil.liquid_bulk_modulus(p, t)) / u.BAR,
         "barus_coefficient_1_per_GPa": float(oil.barus_coefficient(t)) * u.GPA,
     }
+    payload = {
+        "oil": oil.name,
+        "temperature_degC": args.temperature_c,
+        "pressure_bar": args.pressure_bar,
+        "air_content": args.air_content,
+        "polytropic_index": args.polytropic_index,
+        **{k: float(f"{x:.{DIGITS}g}") for k, x in properties.items()},
+    }
 
     def human() -> str:
-        v = payload
+        v = properties
         rows = [
             ("kinematic viscosity", f"{v['kinematic_viscosity_cSt']:.4g} cSt"),
             ("dynamic viscosity", f"{v['dynamic_viscosity_Pa_s']:.4g} Pa s"),
@@ -90,12 +101,11 @@ def run(args: argparse.Namespace) -> int:
             ("liquid bulk modulus", f"{v['liquid_bulk_modulus_bar']:.1f} bar"),
             ("Barus coefficient", f"{v['barus_coefficient_1_per_GPa']:.3g} 1/GPa"),
         ]
-        width = max(len(r[0]) for r in rows)
         head = (
             f"{oil.name} at {args.temperature_c:g} degC, {args.pressure_bar:g} bar gauge, "
             f"air {100 * args.air_content:g} % (n = {args.polytropic_index:g})"
         )
-        return "\n".join([head] + [f"  {k:<{width}}  {val}" for k, val in rows])
+        return "\n".join([head] + table_lines(rows))
 
     emit(args, payload, human)
     return 0

@@ -6,46 +6,38 @@ import argparse
 import tomllib
 
 from ..pump import loader
-from .common import UsageError, add_json_option, emit
+from .common import UsageError, add_command, add_json_option, emit
+
+HELP = "list the named reference pumps, or export one to edit"
+DESCRIPTION = (
+    "List the reference pumps shipped with gpjax_pump, or write one's file "
+    "(comments included) to edit: 'gpjax-pump pumps export ref-8.2cc my-pump.toml'."
+)
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "pumps",
-        help="list the named reference pumps, or export one to edit",
-        description="List the reference pumps shipped with gpjax_pump, or write one's file "
-        "(comments included) to edit: 'gpjax-pump pumps export ref-8.2cc my-pump.toml'.",
-    )
+    parser = add_command(subparsers, "pumps", run_list, HELP, DESCRIPTION)
     add_json_option(parser)
     actions = parser.add_subparsers(dest="pumps_action", metavar="ACTION")
 
     listing = actions.add_parser("list", help="list the named pumps (the default)")
-    listing.add_argument(
-        "--json",
-        action="store_true",
-        default=argparse.SUPPRESS,
-        help="print exactly one JSON object on stdout",
-    )
+    add_json_option(listing, inherited=True)
     listing.set_defaults(handler=run_list)
 
-    export = actions.add_parser(
+    export = add_command(
+        actions,
         "export",
+        run_export,
         help="write a named pump's TOML file to edit",
-        description="Write the file of a named reference pump to FILE. Refuses to overwrite "
-        "an existing file unless --force; the file appears whole or not at all.",
+        description="Write the file of a named reference pump to FILE, comments included, "
+        'with its name set to FILE\'s stem (my-pump.toml: name = "my-pump") so that the '
+        "edited pump does not report itself as the reference. Refuses to overwrite an "
+        "existing file unless --force; the file appears whole or not at all.",
     )
     export.add_argument("name", metavar="NAME", help="a named pump (see 'gpjax-pump pumps')")
     export.add_argument("file", metavar="FILE", help="where to write it (e.g. my-pump.toml)")
     export.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
-    export.add_argument(
-        "--json",
-        action="store_true",
-        default=argparse.SUPPRESS,
-        help="print exactly one JSON object on stdout",
-    )
-    export.set_defaults(handler=run_export)
-
-    parser.set_defaults(handler=run_list)
+    add_json_option(export, inherited=True)
     return parser
 
 
@@ -79,6 +71,7 @@ def run_export(args: argparse.Namespace) -> int:
     emit(
         args,
         {"name": args.name, "path": str(path), "written": True},
-        f"wrote {path} (from {args.name}); load it with: gpjax-pump check {path}",
+        f"wrote {path} (from {args.name}, named {path.stem}); load it with: "
+        f"gpjax-pump check {path}",
     )
     return 0

@@ -1,7 +1,7 @@
 """``gpjax-pump simulate PUMP``: the coupled steady state at one operating point.
 
 Builds the pump's geometry and solves the periodic steady state of the chamber pressures
-together with the gear forces and the journal-bearing eccentricities (:mod:`gpjax_pump.simulate`),
+together with the gear forces and the journal-bearing eccentricities (:mod:`gpjax_pump.solver`),
 then prints the delivered and theoretical flow, the volumetric efficiency, the leakage by path,
 the chamber pressure extremes, the flow ripple, the shaft torque, the efficiencies, the torque
 losses, the gear forces and the bearing state. Pressures on the command line are gauge, in bar.
@@ -15,82 +15,84 @@ import time
 
 from ..exported import cached_call
 from .common import (
+    add_command,
     add_json_option,
+    add_number_option,
+    add_plot_option,
     add_pump_argument,
+    add_suction_option,
     emit,
     geometry_of,
     info,
     load_pump_from_args,
+    optional_output_dir,
     programs_dir,
     staged_files,
+    table_lines,
 )
-from .geometry import _output_dir
 
 __all__ = ["register", "run"]
 
 
+HELP = "solve one operating point: flow, torque, efficiencies, leakages, forces, bearings"
+DESCRIPTION = (
+    "Solve the coupled steady state of a pump (name or file) at one "
+    "operating point (chamber pressures, gear forces and journal-bearing eccentricities "
+    "together) and report flows, volumetric, hydro-mechanical and overall efficiency, "
+    "shaft torque and its losses, leakage by path, gear forces, bearing eccentricities, "
+    "chamber pressure extremes and flow ripple. Pressures are gauge. The first run in a "
+    "process "
+    "compiles for a minute or two (the persistent cache shortens later runs). A point that "
+    "does not converge is reported with converged = false and exit code 1."
+)
+
+
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "simulate",
-        help="solve one operating point: flow, torque, efficiencies, leakages, forces, bearings",
-        description="Solve the coupled steady state of a pump (name or file) at one "
-        "operating point (chamber pressures, gear forces and journal-bearing eccentricities "
-        "together) and report flows, volumetric, hydro-mechanical and overall efficiency, "
-        "shaft torque and its losses, leakage by path, gear forces, bearing eccentricities, "
-        "chamber pressure extremes and flow ripple. Pressures are gauge. The first run in a "
-        "process "
-        "compiles for a minute or two (the persistent cache shortens later runs). A point that "
-        "does not converge is reported with converged = false and exit code 1.",
-    )
+    parser = add_command(subparsers, "simulate", run, HELP, DESCRIPTION)
     add_pump_argument(parser)
-    parser.add_argument("--speed-rpm", type=float, required=True, help="shaft speed [rpm]")
-    parser.add_argument(
-        "--pressure-bar", type=float, required=True, help="delivery pressure [bar gauge]"
-    )
-    parser.add_argument(
-        "--suction-bar", type=float, default=0.0, help="suction pressure [bar gauge] (default 0)"
-    )
-    parser.add_argument(
-        "--temperature-c", type=float, default=40.0, help="oil temperature [degC] (default 40)"
+    add_number_option(parser, "--speed-rpm", "shaft speed [rpm]", required=True)
+    add_number_option(parser, "--pressure-bar", "delivery pressure [bar gauge]", required=True)
+    add_suction_option(parser)
+    add_number_option(
+        parser, "--temperature-c", "oil temperature [degC] (default 40)", default=40.0
     )
     add_json_option(parser)
-    parser.add_argument(
-        "--plot",
-        metavar="DIR",
-        default=None,
-        help="draw chamber pressures, flow ripple, leakage breakdown, gear forces over a pitch "
+    add_plot_option(
+        parser,
+        "draw chamber pressures, flow ripple, leakage breakdown, gear forces over a pitch "
         "and the bearing loci as PNG files into DIR",
     )
-    parser.set_defaults(handler=run)
     return parser
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import simulate as sim
     from ..bearings import JournalBearing
-
-    plot_dir = _output_dir("--plot", args.plot)[0] if args.plot else None
-    sim.check_operating_point(
-        args.speed_rpm, args.pressure_bar, args.suction_bar, args.temperature_c
+    from ..solver import (
+        build_model,
+        check_operating_point,
+        operating_point,
+        solve,
+        to_engineering,
     )
+
+    plot_dir = optional_output_dir("--plot", args.plot)
+    check_operating_point(args.speed_rpm, args.pressure_bar, args.suction_bar, args.temperature_c)
     pump, warnings = load_pump_from_args(args, echo_warnings=True)
     if not args.json:
         info(f"building the geometry of {pump.name or args.pump} ...")
     t0 = time.perf_counter()
-    model = sim.build_model(pump, geometry=geometry_of(args, pump))
+    model = build_model(pump, geometry=geometry_of(args, pump))
     build_seconds = time.perf_counter() - t0
     if not args.json:
         info("solving the coupled steady state (pressures, forces, bearings) ...")
-    op = sim.operating_point(
-        args.speed_rpm, args.pressure_bar, args.suction_bar, args.temperature_c
-    )
+    op = operating_point(args.speed_rpm, args.pressure_bar, args.suction_bar, args.temperature_c)
     t1 = time.perf_counter()
-    res, loaded = cached_call(sim.solve, "simulate", (model, op), programs_dir(args))
+    res, loaded = cached_call(solve, "simulate", (model, op), programs_dir(args))
     if loaded and not args.json:
         info("compiled solve loaded from the cache")
     res.flow.block_until_ready()
     solve_seconds = time.perf_counter() - t1
-    values = sim.to_engineering(res)
+    values = to_engineering(res)
     files = []
     if plot_dir is not None:
         from ..plots.simulate import simulate_figures
@@ -181,8 +183,7 @@ def run(args: argparse.Namespace) -> int:
         )
         rows.append(("time", f"geometry {build_seconds:.1f} s, solve {solve_seconds:.2f} s"))
         rows += [("figure", f) for f in files]
-        width = max(len(r[0]) for r in rows)
-        return "\n".join(f"{a:<{width}}  {b}" for a, b in rows)
+        return "\n".join(table_lines(rows, indent=""))
 
     emit(args, payload, human)
     if not values["converged"]:

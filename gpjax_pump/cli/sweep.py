@@ -1,7 +1,7 @@
 """``gpjax-pump sweep PUMP``: a performance map over speed x delivery pressure x temperature.
 
 Solves the periodic steady state at every point of the grid in batches
-(:func:`gpjax_pump.sweep.sweep`) and writes ``DIR/points.csv`` (one row per point, units in the
+(:func:`gpjax_pump.maps.sweep`) and writes ``DIR/points.csv`` (one row per point, units in the
 column names, ``converged`` and ``result`` columns), ``DIR/summary.json`` (the grid, the counts,
 the times, the pump and its overrides) and the map's figures (:mod:`gpjax_pump.plots.sweep`).
 
@@ -16,26 +16,26 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
-import os
 import time
-from pathlib import Path
 
 from .common import (
     UsageError,
+    add_command,
+    add_grid_options,
     add_json_option,
     add_pump_argument,
+    add_suction_option,
+    check_output_dir,
     emit,
     geometry_of,
+    grid_of,
     info,
     load_pump_from_args,
-    parse_axis,
     programs_dir,
     staged_files,
-    to_jsonable,
+    write_json,
 )
-from .geometry import _output_dir
 
 __all__ = ["register", "run"]
 
@@ -52,36 +52,22 @@ def _chunk_size(text):
     return n
 
 
+HELP = "performance map over speed x pressure x temperature: CSV, summary, figures"
+DESCRIPTION = (
+    "Solve the periodic steady state of a pump (name or file) at every point "
+    "of a grid of speed x delivery pressure x temperature, batched and sharded over the "
+    "JAX devices, and write DIR/points.csv, DIR/summary.json and the map's figures. An axis "
+    "is start:stop:step (stop included), a,b,c or one number. The first run compiles for "
+    "a minute or two (the persistent cache shortens later runs). Exit 2 for bad input "
+    "(nothing written), 1 when any point failed (files still written), 0 otherwise."
+)
+
+
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "sweep",
-        help="performance map over speed x pressure x temperature: CSV, summary, figures",
-        description="Solve the periodic steady state of a pump (name or file) at every point "
-        "of a grid of speed x delivery pressure x temperature, batched and sharded over the "
-        "JAX devices, and write DIR/points.csv, DIR/summary.json and the map's figures. An axis "
-        "is start:stop:step (stop included), a,b,c or one number. The first run compiles for "
-        "a minute or two (the persistent cache shortens later runs). Exit 2 for bad input "
-        "(nothing written), 1 when any point failed (files still written), 0 otherwise.",
-    )
+    parser = add_command(subparsers, "sweep", run, HELP, DESCRIPTION)
     add_pump_argument(parser)
-    parser.add_argument(
-        "--speeds-rpm", required=True, metavar="AXIS", help="shaft speeds [rpm], e.g. 1000:3500:500"
-    )
-    parser.add_argument(
-        "--pressures-bar",
-        required=True,
-        metavar="AXIS",
-        help="delivery pressures [bar gauge], e.g. 50:250:50",
-    )
-    parser.add_argument(
-        "--temperatures-c",
-        required=True,
-        metavar="AXIS",
-        help="oil temperatures [degC], e.g. 30,60",
-    )
-    parser.add_argument(
-        "--suction-bar", type=float, default=0.0, help="suction pressure [bar gauge] (default 0)"
-    )
+    add_grid_options(parser)
+    add_suction_option(parser)
     parser.add_argument(
         "--out", required=True, metavar="DIR", help="folder for points.csv, summary.json, figures"
     )
@@ -100,33 +86,20 @@ def register(subparsers) -> argparse.ArgumentParser:
     )
     parser.add_argument("--no-plot", action="store_true", help="write no figures")
     add_json_option(parser)
-    parser.set_defaults(handler=run)
     return parser
 
 
-def _write_json(path: Path, payload) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(json.dumps(to_jsonable(payload), indent=2, allow_nan=False) + "\n")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def run(args: argparse.Namespace) -> int:
-    from .. import simulate as sim
-    from ..sweep import grid_points, sweep
+    from ..maps import grid_points, sweep
+    from ..solver import check_operating_point
 
-    speeds = parse_axis("--speeds-rpm", args.speeds_rpm)
-    pressures = parse_axis("--pressures-bar", args.pressures_bar)
-    temps = parse_axis("--temperatures-c", args.temperatures_c)
+    speeds, pressures, temps = grid_of(args)
     chunk = _chunk_size(args.chunk_size)
     if not math.isfinite(args.suction_bar):
         raise UsageError(f"--suction-bar {args.suction_bar}: invalid; allowed: a finite number")
-    out_dir, _ = _output_dir("--out", args.out)
+    out_dir, _ = check_output_dir("--out", args.out)
     pts = grid_points(speeds, pressures, temps)
-    sim.check_operating_point(pts[:, 0], pts[:, 1], args.suction_bar, pts[:, 2])
+    check_operating_point(pts[:, 0], pts[:, 1], args.suction_bar, pts[:, 2])
     pump, warnings = load_pump_from_args(args, echo_warnings=True)
     name = pump.name or str(args.pump)
     info(
@@ -182,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
         "notes": notes,
         "warnings": warnings,
     }
-    _write_json(summary_path, payload)
+    write_json(summary_path, payload)
 
     def human() -> str:
         lines = [

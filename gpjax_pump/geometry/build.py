@@ -11,8 +11,9 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from ..pump import involute
 from ..pump.model import Pump
-from . import chambers, gaps, involute, kinematics
+from . import chambers, gaps, kinematics
 from .tables import GeometryTables, build_tables
 
 Array = jax.Array
@@ -57,8 +58,8 @@ class Geometry(eqx.Module):
 
 
 def build_geometry(pump: Pump) -> Geometry:
-    """Profile, tables, bores and gap factors of a pump (about 5 s on a 2-core CPU after
-    compilation, dominated by the mesh tables)."""
+    """Profile, tables, bores and gap factors of a pump (its time, dominated by the mesh
+    tables, is measured by ``benchmarks/geometry.py``)."""
     setup = chambers.mesh_setup(pump)
     tables = build_tables(pump, setup)
     profile = setup.profile

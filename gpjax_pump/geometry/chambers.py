@@ -36,9 +36,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..pump import involute
 from ..pump.model import Pump
 from . import gearpair as gp
-from . import involute, smooth
+from . import smooth
 from .polar import fan_areas, polyline_edges
 from .rack import ToothProfile, tooth_profile
 
@@ -49,7 +50,7 @@ Array = jax.Array
 # delivery and suction volumes.
 LOAD_CLASSES = ("own", "partner_l", "partner_r", "tip_l", "tip_r", "delivery", "suction")
 
-_ANGLE_SMOOTH = 1e-3  # rad: width of the smoothed max/min in arc overlaps (~0.06 deg)
+ANGLE_SMOOTH = 1e-3  # rad: width of the smoothed max/min in arc overlaps (~0.06 deg)
 
 
 class MeshSetup(eqx.Module):
@@ -150,15 +151,15 @@ class MeshSample(eqx.Module):
     loads_2: Array
 
 
-def _smax(x, y, e=_ANGLE_SMOOTH):
+def _smax(x, y, e=ANGLE_SMOOTH):
     return smooth.smax(x, y, e)
 
 
-def _smin(x, y, e=_ANGLE_SMOOTH):
+def _smin(x, y, e=ANGLE_SMOOTH):
     return smooth.smin(x, y, e)
 
 
-def _splus(x, e=_ANGLE_SMOOTH):
+def _splus(x, e=ANGLE_SMOOTH):
     return smooth.relu(x, e)
 
 

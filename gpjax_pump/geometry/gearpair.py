@@ -43,7 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import involute
+from ..pump import involute
 from .rack import TIP, ToothProfile
 from .smooth import smoothstep
 

@@ -103,7 +103,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import involute
+from ..pump import involute
 
 Array = jax.Array
 

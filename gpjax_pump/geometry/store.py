@@ -5,9 +5,10 @@ JAX's persistent cache more); for the command line, where every run starts a fre
 that is most of the time before any solving starts. :func:`load_or_build` keeps the built
 :class:`~.build.Geometry` in a folder (the CLI puts it beside its compilation cache and turns
 both off together), under a key that covers everything the build depends on: every value and
-static field of the pump, the source of the geometry code and of the pump model, and the jax
-and gpjax_pump versions. Any change gives a new key, so a stale table is never read; an entry
-that cannot be read is rebuilt. It is a cache only: a failure to write is ignored.
+static field of the pump, the source of the geometry code, of the pump model and of its gear
+relations (:mod:`gpjax_pump.pump.involute`), and the jax and gpjax_pump versions. Any change
+gives a new key, so a stale table is never read; an entry that cannot be read is rebuilt. It is
+a cache only: a failure to write is ignored.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from .._cache import store_pickle
+from ..cache import store_pickle
 from ..pump.model import Pump
 from .build import Geometry, build_geometry
 
@@ -32,7 +33,8 @@ __all__ = ["geometry_key", "load_or_build"]
 @functools.lru_cache(maxsize=1)
 def _source_digest() -> bytes:
     here = Path(__file__).resolve().parent
-    files = sorted(here.glob("*.py")) + [here.parent / "pump" / "model.py"]
+    pump = here.parent / "pump"
+    files = sorted(here.glob("*.py")) + [pump / "involute.py", pump / "model.py"]
     h = hashlib.sha256()
     for f in files:
         h.update(f.name.encode())
@@ -42,7 +44,7 @@ def _source_digest() -> bytes:
 
 def geometry_key(pump: Pump) -> str:
     """A hex digest of everything the geometry of ``pump`` depends on."""
-    from .. import __version__
+    from .._version import __version__
 
     h = hashlib.sha256()
     # The structure and the static fields (their values print in full) ...

@@ -85,8 +85,8 @@ def spline_eval(y, m, h, phi):
     n = y.shape[0]
     u = phi / h
     # Not floor(u): jitted and batched over angles with the derivative, an angle exactly on a
-    # knot came back as the previous knot's row (4 % of a chamber volume; found against LSODA,
-    # 30 of 984 stage nodes of a pitch). The nudge puts every knot at the start of its own
+    # knot can come back as the previous knot's row (4 % of a chamber volume, at 30 of the 984
+    # stage nodes of a pitch). The nudge puts every knot at the start of its own
     # interval; t may then be -1e-9, which the cubic takes in its stride.
     fl = jnp.floor(u + 1e-9)
     t = (u - fl)[..., None]

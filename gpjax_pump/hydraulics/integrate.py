@@ -18,10 +18,10 @@ are also far faster than one sn x sn solve with many right-hand sides in XLA on 
 
 Why three stages by default: a step's cost is its Jacobian, its factorisations and its stage
 corrections (s right-hand sides each), so two stages make the coupled solve about a quarter
-cheaper (2.66-2.72 s against 3.48-3.87 s over six points of ref-8.2cc, one process), but at
-the grid the periodic solve needs (180 steps a pitch, set by the tables' knots and the ripple)
-the order-3 method's pressures over the pitch were 0.02-0.15 bar off a 720-step reference
-against 0.003-0.04 bar for order 5, and the performance guide asks for 0.1 bar (B5).
+cheaper, but at the grid the periodic solve needs (180 steps a pitch, set by the tables' knots
+and the ripple) only order 5 keeps the pressures over the pitch within the performance guide's
+0.1 bar of a fine reference (B5); ``benchmarks/steady_state.py`` measures both, with
+``--set numerics.radau_stages=2`` for the order-3 method.
 
 A fixed grid keeps the cost independent of the operating point and batches without waste
 under ``vmap``; its accuracy is checked against scipy's LSODA in the tests and the benchmark.
@@ -104,14 +104,13 @@ def after(first, x):
     batch over XLA's worker pool and wait for the pieces on a worker thread. When two such
     kernels that do not depend on each other (the real and the complex factorisation of a
     step) start together on a two-thread pool, both workers wait and nothing runs the pieces:
-    the process hangs (gdb: both in ``ParallelBatchMap`` under ``lapack_dgetrf_ffi`` and
-    ``lapack_zgetrf_ffi``, or ``lapack_dtrsm_ffi`` and ``lapack_zgetrf_ffi``). So every
-    LAPACK call of a step waits for the one before it: real LU, complex LU, then each
-    solve, the sensitivity's after the stage iterations', the sub-steps' after those. The
-    dependence is arithmetic (zero times an entry of ``first``, taken as 0 where that is not
-    finite, so that a failed step cannot poison the state its sub-steps start from, and
-    without a tangent, so that it cannot poison tangents either): with an optimization
-    barrier between the two LUs instead, the process hung the same way.
+    the process hangs, both workers in ``ParallelBatchMap``. So every LAPACK call of a step
+    waits for the one before it: real LU, complex LU, then each solve, the sensitivity's after
+    the stage iterations', the sub-steps' after those. The dependence is arithmetic (zero times
+    an entry of ``first``, taken as 0 where that is not finite, so that a failed step cannot
+    poison the state its sub-steps start from, and without a tangent, so that it cannot poison
+    tangents either), because an optimization barrier between the two LUs does not keep XLA
+    from starting them together. ``tests/test_batched_lapack.py`` runs the case that hangs.
     """
     first = jax.lax.stop_gradient(jnp.real(jax.tree_util.tree_leaves(first)[0].ravel()[0]))
     zero = 0.0 * jnp.where(jnp.isfinite(first), first, 0.0)
@@ -160,10 +159,9 @@ class Factors:
         return out
 
 
-# The first sub-step of a step that missed the tolerance, as a fraction of it. Most such steps
-# then went through in two halves; a start at a quarter took three sub-steps (a quarter, a
-# half, a quarter) for the same steps: over three points of ref-8.2cc the coupled solve took
-# 1.45 s against 1.52 s, the orbits within 4e-5 bar.
+# The first sub-step of a step that missed the tolerance, as a fraction of it: most such steps
+# go through in two halves, where a start at a quarter takes three sub-steps (a quarter, a
+# half, a quarter); measured by ``benchmarks/steady_state.py``.
 SUBSTEP_START = 0.5
 
 # Where the extra stage corrections start to be blended in, as a fraction of the tolerance.
@@ -232,7 +230,7 @@ def radau_step(
         # ``newton`` are converging, only slowly, because the Jacobian changes within the step
         # (a port edge). Taking them only where the residual is above the tolerance would make
         # the answer jump by a correction where the residual crosses it (finite differences of
-        # the flow then missed its tangent by 1 %); instead the ``extra`` corrections, a fixed
+        # the flow would miss its tangent by about 1 %); instead the ``extra`` corrections, a fixed
         # count, are blended in smoothly as the residual rises from a quarter of the tolerance
         # to the tolerance. Steps below that take exactly ``newton`` and skip the loop.
         w = jnp.where(jnp.isfinite(res), log_ramp(res, BLEND_FROM * tol, tol), 1.0)
@@ -260,18 +258,17 @@ def extrapolation(method: RadauIIA, ratio: float) -> np.ndarray:
     polynomial (through its start and its stage values) at the new stage points, as in
     Hairer and Wanner's RADAU5.
 
-    On the orbit of ref-8.2cc (2000 rpm, 150 bar, 40 C) the first correction from this start
-    was 1.2e-3 (median over the pitch's steps, in ln p) against 0.89 from zero, and three
-    corrections left 3.1e-7 against 3.6e-7 for four from zero, so :class:`.steady.SolverOptions`
-    takes three. Far from the orbit it overshoots more often (from the initial guess, without
-    sub-steps, more steps diverged than from zero), but those steps fall back to sub-steps,
-    which start from zero, and the step after one starts from zero too.
+    On the orbit this start is about three orders of magnitude closer than zero, so three
+    corrections leave what four from zero do (:class:`.steady.SolverOptions` takes three;
+    ``benchmarks/pitch_profile.py`` times a step). Far from the orbit it overshoots more often,
+    but those steps fall back to sub-steps, which start from zero, and the step after one
+    starts from zero too.
 
     :func:`integrate` weighs the start down smoothly when the step before converged slowly
     (``EXTRAP_FULL``, ``EXTRAP_NONE``): E's rows sum to up to 91 in magnitude, so through a run
-    of slowly converging steps a difference in the last bit grew step after step, and the
-    sweep's flows differed from the single point's by 1.4e-9 to 2.7e-9 relative on the B2 map
-    (two compiled programs, rounding apart); with the weight, 1.5e-11."""
+    of slowly converging steps a difference in the last bit would grow step after step, and two
+    compiled programs of the same solve (a sweep's and a single point's) would give flows about
+    1e-9 apart, relative, instead of about 1e-11."""
     tau = np.concatenate([[0.0], method.c])
 
     def lagrange(j, t):

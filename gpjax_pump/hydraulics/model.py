@@ -3,7 +3,8 @@
 State: the gauge pressures of the 2z + 2 control volumes, ordered
 ``[p_1,1 .. p_1,z, p_2,1 .. p_2,z, p_S, p_D]``, in bar inside the solvers (a scaling that keeps the
 Newton systems well conditioned; Pa everywhere else). The independent variable is the shaft
-angle phi, so one tooth pitch is always 2 pi / z whatever the speed.
+angle phi, so one tooth pitch is always 2 pi / z whatever the speed. Which volumes each
+connection joins, and the layout of the flow arrays, is :mod:`.topology`.
 
 Every connection is a *mass* flow (kg/s). For a chamber of volume V at pressure p,
     dp/dt = K(p) / (rho(p) V) * (sum of mass inflows - rho(p) dV/dt),
@@ -34,6 +35,7 @@ from ..geometry.gearpair import backlash_takeup
 from ..geometry.tables import COL, periodic_spline_m, spline_eval
 from ..pump.model import Pump
 from . import orifice as law
+from . import topology as tp
 
 Array = jax.Array
 
@@ -162,153 +164,6 @@ def _tip_columns(pump: Pump, geo: Geometry, mm: Micromotion, centre_distance):
     psi = jnp.arange(n) * (2.0 * np.pi / n)
     t1, t2 = tip_gaps(pump, geo, mm, centre_distance, psi)
     return jnp.stack([t1.fp, t1.fv, t2.fp, t2.fv, t1.height, t2.height], axis=1)
-
-
-def _connections(z: int):
-    """Static layout of every connection: (from, to) control-volume indices.
-
-    Control volumes 0..z-1 are V_1,i, z..2z-1 V_2,i, 2z the suction and 2z+1 the delivery
-    volume; 2z+2 and 2z+3 stand for the external suction and delivery pressures.
-    """
-    i = np.arange(z)
-    ch = np.arange(2 * z)
-    s, d, es, ed = 2 * z, 2 * z + 1, 2 * z + 2, 2 * z + 3
-    orifice = {
-        "radial_d": (np.full(2 * z, d), ch),
-        "radial_s": (np.full(2 * z, s), ch),
-        "groove_d": (np.full(2 * z, d), ch),
-        "groove_s": (np.full(2 * z, s), ch),
-        "chamber_chamber": (z + i, i),  # V_2,i -> V_1,i
-        "flank": (z + (i - 1) % z, i),  # V_2,i-1 -> V_1,i
-        "suction_port": (np.array([es]), np.array([s])),
-        "delivery_port": (np.array([ed]), np.array([d])),
-    }
-    laminar = {
-        "tip": (np.r_[(i + 1) % z, z + (i + 1) % z], ch),  # chamber i+1 -> chamber i
-        "lateral": (np.r_[(i + 1) % z, z + (i + 1) % z], ch),
-        "drain": (np.full(2 * z, s), ch),
-        "suction_delivery": (np.array([s]), np.array([d])),
-        "flank_curved": (z + (i - 1) % z, i),
-    }
-    return orifice, laminar
-
-
-# The distinct (from, to) pairs of control volumes that the connections join: several paths
-# share a pair (radial and groove flows, tip and lateral leakage, the flank orifice and its
-# curved-flank law), and the oil's laws at a pair's mean pressure are the right-hand side's
-# most expensive part, so they are evaluated once per pair (99 for z = 12, of 207 paths). Each
-# path group of :func:`_connections` names its pair group here; ``tests/test_hydraulics.py``
-# checks that the pairs built from slices below are those the layout names.
-_PAIR_SIZES = {
-    "delivery_chamber": 2,  # x z: delivery volume -> each chamber
-    "suction_chamber": 2,  # x z: suction volume -> each chamber
-    "throat": 1,  # x z: V_2,i -> V_1,i
-    "flank": 1,  # x z: V_2,i-1 -> V_1,i
-    "suction_port": 0,  # one: external suction -> suction volume
-    "delivery_port": 0,
-    "tip": 2,  # x z: chamber i+1 -> chamber i, both gears
-    "suction_delivery": 0,
-}
-_ORIFICE_PAIRS = (
-    "delivery_chamber",  # radial_d
-    "suction_chamber",  # radial_s
-    "delivery_chamber",  # groove_d
-    "suction_chamber",  # groove_s
-    "throat",  # chamber_chamber
-    "flank",  # flank
-    "suction_port",
-    "delivery_port",
-)
-_LAMINAR_PAIRS = ("tip", "tip", "suction_chamber", "suction_delivery", "flank")
-
-
-def _pair_slices(z: int):
-    out, k = {}, 0
-    for name, per_tooth in _PAIR_SIZES.items():
-        n = per_tooth * z if per_tooth else 1
-        out[name] = (k, k + n)
-        k += n
-    return out
-
-
-def _pair_pressures(p, p_suction, p_delivery, z: int):
-    """(from, to) pressures of every distinct pair, in the order of ``_PAIR_SIZES``, built
-    from slices of the state (gathers cost more than the arithmetic here)."""
-    g1, g2 = p[:z], p[z : 2 * z]
-    chambers = p[: 2 * z]
-    ps, pd = p[2 * z], p[2 * z + 1]
-    src = jnp.concatenate(
-        [
-            jnp.broadcast_to(pd, (2 * z,)),
-            jnp.broadcast_to(ps, (2 * z,)),
-            g2,
-            jnp.roll(g2, 1),
-            jnp.stack([p_suction, p_delivery]),
-            jnp.roll(g1, -1),
-            jnp.roll(g2, -1),
-            ps[None],
-        ]
-    )
-    dst = jnp.concatenate([chambers, chambers, g1, g1, jnp.stack([ps, pd]), chambers, pd[None]])
-    return src, dst
-
-
-def _per_path(x, z: int, pairs):
-    """A per-pair array spread over the paths of the groups whose pairs are ``pairs``."""
-    sl = _pair_slices(z)
-    return jnp.concatenate([x[sl[name][0] : sl[name][1]] for name in pairs])
-
-
-def _net_inflow(m_o, m_l, z: int):
-    """Net mass inflow of every control volume from the path flows (each from its source to
-    its destination, in the layout of :func:`_connections`): the incidence matrix's product,
-    written with slices (a dense matrix product is most of the Jacobian's cost)."""
-    n2 = 2 * z
-    radial_d, radial_s = m_o[:n2], m_o[n2 : 2 * n2]
-    groove_d, groove_s = m_o[2 * n2 : 3 * n2], m_o[3 * n2 : 4 * n2]
-    k = 4 * n2
-    throat, flank = m_o[k : k + z], m_o[k + z : k + 2 * z]
-    port_s, port_d = m_o[k + 2 * z], m_o[k + 2 * z + 1]
-    tip, lateral, drain = m_l[:n2], m_l[n2 : 2 * n2], m_l[2 * n2 : 3 * n2]
-    sd, flank_curved = m_l[3 * n2], m_l[3 * n2 + 1 : 3 * n2 + 1 + z]
-    ahead = tip + lateral  # chamber i+1 -> chamber i of the same gear
-    a1, a2 = ahead[:z], ahead[z:]
-    across = flank + flank_curved  # V_2,i-1 -> V_1,i
-    gear_1 = throat + across + a1 - jnp.roll(a1, 1)
-    gear_2 = -throat - jnp.roll(across, -1) + a2 - jnp.roll(a2, 1)
-    chambers = radial_d + radial_s + groove_d + groove_s + drain + jnp.concatenate([gear_1, gear_2])
-    suction = port_s - jnp.sum(radial_s) - jnp.sum(groove_s) - jnp.sum(drain) - sd
-    delivery = port_d - jnp.sum(radial_d) - jnp.sum(groove_d) + sd
-    return jnp.concatenate([chambers, jnp.stack([suction, delivery])])
-
-
-def _jacobian_scatter(z: int):
-    """Where each path's partial derivatives land in d(net inflow)/dp: (flat indices into an
-    n x n matrix plus one slot, n * n, for the terms of an external end, which is no state;
-    their signs). A path's flow m(p_a, p_b) from a to b adds dm/dp_a to (b, a) and dm/dp_b to
-    (b, b), and takes them from (a, a) and (a, b)."""
-    n = 2 * z + 2
-    orifice, laminar = _connections(z)
-    _, o_src, o_dst = _layout(orifice)
-    _, l_src, l_dst = _layout(laminar)
-    a, b = np.concatenate([o_src, l_src]), np.concatenate([o_dst, l_dst])
-    inner = a < n
-    flat = [b * n + a, b * n + b, a * n + a, a * n + b]
-    keep = [inner, np.ones_like(inner), inner, inner]
-    rows_cols = np.concatenate([np.where(k, f, n * n) for f, k in zip(flat, keep, strict=True)])
-    sign = np.concatenate([np.ones(2 * a.size), -np.ones(2 * a.size)])
-    return rows_cols, sign
-
-
-def _layout(groups):
-    slices, src, dst = {}, [], []
-    k = 0
-    for name, (a, b) in groups.items():
-        slices[name] = (k, k + len(a))
-        k += len(a)
-        src.append(a)
-        dst.append(b)
-    return slices, np.concatenate(src), np.concatenate(dst)
 
 
 class Node(eqx.Module):
@@ -470,7 +325,7 @@ class Hydraulics(eqx.Module):
 
     def _mass_flows(self, nd: Node, p, op: OperatingPoint, fluid):
         """(orifice flows, laminar flows) in kg/s, each from its source to its destination."""
-        pa, pb = _pair_pressures(p, op.p_suction, op.p_delivery, self.teeth)
+        pa, pb = tp.pair_pressures(p, op.p_suction, op.p_delivery, self.teeth)
         return self._pair_flows(nd, pa, pb, op, fluid)
 
     def _pair_flows(self, nd: Node, pa, pb, op: OperatingPoint, fluid):
@@ -483,12 +338,12 @@ class Hydraulics(eqx.Module):
         mu = fluid.dynamic_viscosity(pm)
         # sqrt(2 / rho) rho / mu of the orifice law's laminar coefficient, once per pair.
         lam = jnp.sqrt(2.0 / rho) * rho / mu
-        a = 2.0 * nd.dh * _per_path(lam, z, _ORIFICE_PAIRS) / self.lambda_crit
-        rho_o = _per_path(rho, z, _ORIFICE_PAIRS)
-        m_o = law.orifice_core(nd.area, a, _per_path(dp, z, _ORIFICE_PAIRS), rho_o, self.cq_max)
-        rho_l = _per_path(rho, z, _LAMINAR_PAIRS)
-        mu_l = _per_path(mu, z, _LAMINAR_PAIRS)
-        dp_l = _per_path(dp, z, _LAMINAR_PAIRS)
+        a = 2.0 * nd.dh * tp.per_path(lam, z, tp.ORIFICE_PAIRS) / self.lambda_crit
+        rho_o = tp.per_path(rho, z, tp.ORIFICE_PAIRS)
+        m_o = law.orifice_core(nd.area, a, tp.per_path(dp, z, tp.ORIFICE_PAIRS), rho_o, self.cq_max)
+        rho_l = tp.per_path(rho, z, tp.LAMINAR_PAIRS)
+        mu_l = tp.per_path(mu, z, tp.LAMINAR_PAIRS)
+        dp_l = tp.per_path(dp, z, tp.LAMINAR_PAIRS)
         m_l = rho_l * (nd.conductance * dp_l / mu_l - op.speed * nd.couette)
         return m_o, m_l
 
@@ -504,7 +359,7 @@ class Hydraulics(eqx.Module):
         """net inflow / omega - rho dV/dphi (kg/rad) of every volume, from the paths' mass
         flows ``m`` (orifice, laminar): the chamber equation's bracket, which
         :meth:`rhs_node` and :meth:`rhs_jacobian` both scale by k / (rho V)."""
-        return _net_inflow(*m, self.teeth) / op.speed - rho * nd.dvolume
+        return tp.net_inflow(*m, self.teeth) / op.speed - rho * nd.dvolume
 
     def rhs_jacobian(self, nd: Node, x, op: OperatingPoint, fluid, p_of, scale):
         """(f, df/dx) at one node and state ``x`` of the chamber equations written as
@@ -526,7 +381,7 @@ class Hydraulics(eqx.Module):
             return p, scale(p) * k / (rho * nd.volume), rho
 
         (p, c, rho), (dp, dc, drho) = jax.jvp(diagonal, (x,), (jnp.ones_like(x),))
-        pa, pb = _pair_pressures(p, op.p_suction, op.p_delivery, z)
+        pa, pb = tp.pair_pressures(p, op.p_suction, op.p_delivery, z)
 
         def flows(a, b):
             return self._pair_flows(nd, a, b, op, fluid)
@@ -534,7 +389,7 @@ class Hydraulics(eqx.Module):
         m = flows(pa, pb)
         ma = jax.jvp(lambda a: flows(a, pb), (pa,), (jnp.ones_like(pa),))[1]
         mb = jax.jvp(lambda b: flows(pa, b), (pb,), (jnp.ones_like(pb),))[1]
-        rows_cols, sign = _jacobian_scatter(z)
+        rows_cols, sign = tp.jacobian_scatter(z)
         va, vb = jnp.concatenate(ma), jnp.concatenate(mb)
         vals = jnp.concatenate([va, vb, va, vb]) * sign
         n = x.shape[0]
@@ -554,25 +409,26 @@ class Hydraulics(eqx.Module):
     def flows(self, phi, p, op: OperatingPoint):
         """Mass flows (kg/s) of every connection at phi, gauge pressures p (Pa), by path.
 
-        Each path's array runs over its instances, "from a to b" as in :func:`_connections`;
-        ``"net"`` is the net inflow of every control volume.
+        Each path's array runs over its instances, "from a to b" as in
+        :func:`.topology.connections`; ``"net"`` is the net inflow of every control volume.
         """
         z = self.teeth
         nd = self.node(phi)
         fluid = self.oil.at(op.temperature)
         m_o, m_l = self._mass_flows(nd, p, op, fluid)
-        o_sl, _, _ = _layout(_connections(z)[0])
-        l_sl, _, _ = _layout(_connections(z)[1])
+        o_sl, _, _ = tp.layout(tp.connections(z)[0])
+        l_sl, _, _ = tp.layout(tp.connections(z)[1])
         out = {k: m_o[a:b] for k, (a, b) in o_sl.items()}
         for k, (a, b) in l_sl.items():
             out[k] = m_l[a:b]
         out["flank"] = out["flank"] + out.pop("flank_curved")
-        out["net"] = _net_inflow(m_o, m_l, z)
+        out["net"] = tp.net_inflow(m_o, m_l, z)
         return out
 
 
 def _per_orifice(pump: Pump, field: str):
-    """A law parameter for every orifice connection, in the layout of :func:`_connections`."""
+    """A law parameter for every orifice connection, in the order of
+    :func:`.topology.connections`."""
     z = pump.gears.teeth
     lk = pump.leakage
     groups = {
@@ -585,7 +441,7 @@ def _per_orifice(pump: Pump, field: str):
         "suction_port": lk.ports,
         "delivery_port": lk.ports,
     }
-    sizes = {k: len(v[0]) for k, v in _connections(z)[0].items()}
+    sizes = {k: len(v[0]) for k, v in tp.connections(z)[0].items()}
     return jnp.concatenate([jnp.full(sizes[k], getattr(o, field)) for k, o in groups.items()])
 
 

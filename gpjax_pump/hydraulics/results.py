@@ -20,8 +20,8 @@ Conventions:
   ``sum_c Q_c (p_from - p_to)`` over the path's connections, divided by ``p_D - p_S``. A flow
   down a chain of chambers (the tip gaps from delivery to suction) drops the whole pressure
   difference in stages, so this is exactly the flow through the chain; a Couette flow carried
-  against the pressure counts negative; it is signed from delivery to suction as the issue
-  asks, and the paths add up without double counting a flow that passes several gaps.
+  against the pressure counts negative; it is signed positive from delivery to suction, and
+  the paths add up without double counting a flow that passes several gaps.
 - Pressures over one revolution are those of the reference chambers V_1,0 and V_2,0; after a
   pitch chamber j is where chamber j - 1 was, so chamber 0 at ``k alpha + t`` is chamber
   ``-k mod z`` at ``t``.
@@ -36,6 +36,7 @@ import numpy as np
 
 from .. import units as u
 from . import steady as st
+from . import topology as tp
 from .model import Hydraulics, OperatingPoint
 
 Array = jax.Array
@@ -176,9 +177,7 @@ def steady_result(
 
 def _path_ends(z: int, path: str):
     """(from, to) index arrays of a path into [p_cv..., p_S_ext, p_D_ext]."""
-    from .model import _connections
-
-    orifice, laminar = _connections(z)
+    orifice, laminar = tp.connections(z)
     if path == "flank":
         return orifice["flank"]
     table = orifice if path in orifice else laminar

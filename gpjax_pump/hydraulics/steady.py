@@ -45,10 +45,9 @@ class SolverOptions(eqx.Module):
     """Numerical settings of the periodic solve (from ``pump.numerics`` by default)."""
 
     steps: int = eqx.field(static=True, default=180)
-    # Simplified-Newton corrections of a step's stages, from the step before's extrapolation
-    # (integrate.extrapolation; four from zero gave the same residuals). Over five points of
-    # ref-8.2cc the coupled solve took 1.96 s against 2.14 s with four from zero (before the
-    # extrapolation's weight), the orbits within 1.2e-4 bar and the flows within 1.1e-5.
+    # Simplified-Newton corrections of a step's stages. Three suffice because the stages start
+    # from the step before's extrapolation (integrate.extrapolation), which leaves about the
+    # residual four corrections from zero do; measured by ``benchmarks/steady_state.py``.
     stage_newton: int = eqx.field(static=True, default=3)
     tol_bar: float = eqx.field(static=True, default=1e-4)
     max_iter: int = eqx.field(static=True, default=25)
@@ -57,16 +56,15 @@ class SolverOptions(eqx.Module):
     # 1e-6 and halves the pitch cost (benchmarks/steady_state.py measures it).
     stage_tol: float = eqx.field(static=True, default=1e-4)
     # Corrections a step adds (same factorisations, blended in smoothly) when its last one is
-    # above stage_tol / 4, before a step still above stage_tol is redone in sub-steps. Three
-    # since the stages start from the extrapolation: over five points of ref-8.2cc the coupled
-    # solve took 2.03 s against 2.15 s with four (2.05 s with two), orbits within 2e-4 bar.
+    # above stage_tol / 4, before a step still above stage_tol is redone in sub-steps: each is
+    # far cheaper than the sub-steps' new Jacobians and factorisations, and three are where the
+    # coupled solve is cheapest (measured by ``benchmarks/steady_state.py``).
     stage_extra: int = eqx.field(static=True, default=3)
     warmup: int = eqx.field(static=True, default=3)
-    # Stages of the Radau IIA method (integrate.RadauIIA): 3 (order 5) by default. 2 (order 3)
-    # corrects two stages a step instead of three and factorises one complex matrix instead
-    # of a real and a complex one: the coupled solve took 2.66-2.72 s against 3.48-3.87 s over
-    # six points of ref-8.2cc, but its pressures over the pitch were 0.02-0.15 bar off a
-    # 720-step reference against 0.003-0.04 bar (the guide's B5 asks for 0.1 bar).
+    # Stages of the Radau IIA method (integrate.RadauIIA): 3 (order 5) by default, because at
+    # 180 steps a pitch only order 5 keeps the pressures within the 0.1 bar of B5; 2 (order 3)
+    # is about a quarter cheaper (see :mod:`.integrate`; ``benchmarks/steady_state.py --set
+    # numerics.radau_stages=2`` measures both).
     stages: int = eqx.field(static=True, default=3)
 
 
@@ -121,8 +119,8 @@ def clip_state(s, op: OperatingPoint):
     The bound also caps the pressure the right-hand side sees, so it must lie well above any
     physical pressure: a trapped volume squeezed through a tight flank gap peaks at many times
     the delivery pressure (over 900 bar at 50 bar delivery on ref-8.2cc at 3000 rpm, 30 C, with
-    a tighter flank law), and a cap below the peak both falsifies the orbit and stops Newton
-    from converging to it (the cap was 4 p_delivery + 200 bar until that showed)."""
+    a tighter flank law), and a cap below the peak both falsifies the orbit and keeps Newton
+    from converging to it."""
     top = jnp.log((10.0 * jnp.maximum(op.p_delivery, op.p_suction) + 2000.0 * u.BAR) / u.P_ATM)
     return jnp.clip(s, -20.7, top)
 
@@ -268,11 +266,8 @@ def newton_step(M, S, R):
     relaxation pitch (S^T R) where the linear solve fails.
 
     Per component, not by scaling the whole step: far from the orbit one cavitating chamber
-    asks for the largest correction, and scaling the step down to it held every other volume
-    back too. Over the 60 points of the B2 map the coupled solve took 346 coupling iterations
-    against 374 with the whole step scaled to a largest component of 1.5 (355 clipped at
-    1.5), and 91 567 step-equivalents of integration (steps plus sub-step attempts) against
-    97 855, the answers within their tolerances (flows 3.1e-5 relative apart).
+    asks for the largest correction, and scaling the step down to it would hold every other
+    volume back too, costing coupling iterations (measured by ``benchmarks/sweep.py``, B2).
     """
     ds = jnp.linalg.solve(M - S, -R)
     # Finite before the limit: a singular solve can give +-inf alone, which clipping would

@@ -25,50 +25,22 @@ Nothing is silently NaN: :class:`TransientSolution` carries diffrax's RESULTS (t
 with ``throw=False``) and angles a failed solve did not reach are NaN only alongside a result
 that says so; :func:`transient_until_periodic` returns a code of :data:`RESULT_MESSAGES`.
 
-Measured (ref-8.2cc, 2000 rpm, 150 bar, 40 degC, this 2-core shared CPU machine, x64, after
-compilation; the machine's load makes absolute times uncertain by a factor ~2):
-
-One pitch from the orbit state p0 of :mod:`.steady` (its end state must be S p0):
-
-    solver    rtol=atol  PID (p/i)   s/pitch   steps   rejected   |end - S p0| bar
-    Kvaerno5  1e-6       0 / 1 (I)     7.6      7632     4256        0.0012
-    Kvaerno5  1e-6       0.3 / 0.4     3.8      5720     2025        0.0012
-    Kvaerno5  1e-7       0 / 1         7.8     13262     7345        0.0012
-    Kvaerno5  1e-7       0.3 / 0.4     6.1     10320     3651        0.0012
-    Kvaerno5  1e-8       0 / 1        18.5     23967    13236        0.0012
-    Kvaerno5  1e-8       0.3 / 0.4    55.6     87443    43708        0.0012
-    Kvaerno3  1e-6       0 / 1         2.9      3467     1434        0.0012
-    Kvaerno3  1e-6       0.3 / 0.4     1.75     2404      510        0.0012
-    Kvaerno3  1e-7       0 / 1         4.9      6879     2703        0.0012
-    Kvaerno3  1e-7       0.3 / 0.4     3.1      4346      759        0.0012
-    Kvaerno3  1e-8       0 / 1        10.0     14067     5298        0.0012
-    Kvaerno3  1e-8       0.3 / 0.4     6.4      8343     1133        0.0012
-    (scipy LSODA on the same jitted RHS and Jacobian: 0.9 s / 2600 steps at 1e-6, 1.7 s /
-    5600 at 1e-8, 2.5 s / 8100 at 1e-9; the 0.0012 bar is the steady orbit's own error, on
-    chamber V_1,9 (index 8), the same against every integrator.)
-
-Every setting is accurate to well under 0.1 bar; the rest is cost. The problem needs thousands
-of steps per pitch whatever the integrator (the steps spread over the whole pitch: with 24
-chambers some chamber is always at a port edge or a throat); the softer PID 0.3/0.4 of diffrax's
-documentation rejects 2-5x fewer steps and is the default here, and Kvaerno3 is about twice as
-fast as Kvaerno5 at equal accuracy (Kvaerno5 with PID 0.3/0.4 at 1e-8 is pathological: half its
-steps rejected). Kvaerno5 stays the default solver for the order; pass
-``solver=diffrax.Kvaerno3()`` for speed.
+Choice of the defaults (ref-8.2cc, one pitch from the orbit state, where the end must be S p0):
+every solver and tolerance from 1e-6 to 1e-8 ends within the steady orbit's own error, well
+under 0.1 bar, so the rest is cost. The problem needs thousands of steps per pitch whatever the
+integrator (the steps spread over the whole pitch: with 24 chambers some chamber is always at a
+port edge or a throat); the softer PID 0.3/0.4 of diffrax's documentation rejects 2-5x fewer
+steps than a plain I controller and is the default here (except Kvaerno5 at 1e-8, where it
+rejects half its steps), and Kvaerno3 is about twice as fast as Kvaerno5 at equal accuracy.
+Kvaerno5 stays the default solver for the order; pass ``solver=diffrax.Kvaerno3()`` for speed.
 
 From a cold start the transient is short: the chamber modes relax in microseconds and the
-pitch-to-pitch mismatch falls by ~20x per pitch (150, 5.8, 0.26, 0.016, 1e-3 bar, ...), below
-1e-4 bar after 6 pitches (half a revolution) with every setting above; Kvaerno3 0.3/0.4 takes
-15 000 steps (3 100 rejected) for those 6 pitches at 1e-6, 27 000 at 1e-7, 52 000 at 1e-8;
-Kvaerno5 36 000 (12 800) at 1e-6. Below ~1e-4 bar the mismatch reaches the integrator's noise
-(the step sequence differs from pitch to pitch): at rtol 1e-6 scipy's LSODA wanders around
-1e-4 bar for 46 pitches and BDF stays at ~1e-3 bar, so a tolerance of 1e-4 bar wants rtol
-<= 1e-7 with those.
-
-End to end (``benchmarks/steady_state.py``, quiet machine, after compilation): cold start to
-1e-4 bar plus one sampled pitch for the flow, Kvaerno3 PID 0.3/0.4 at 1e-6, takes 9.4-11.5 s
-(6-7 pitches, 17 000-22 000 steps, 3 700-4 800 rejected) at 1000-3000 rpm, against 0.55-0.97 s
-for the periodic solve of :mod:`.steady`; its pressures agree with a 1e-10 LSODA reference to
-0.002 bar and its flow to 1e-5 %.
+pitch-to-pitch mismatch falls by ~20x per pitch, below 1e-4 bar after about 6 pitches (half a
+revolution). Below ~1e-4 bar the mismatch reaches the integrator's noise (the step sequence
+differs from pitch to pitch), so a tolerance of 1e-4 bar wants rtol <= 1e-7 with scipy's LSODA
+or BDF. End to end, cold start to 1e-4 bar plus one sampled pitch, the transient is about ten
+times slower than the periodic solve of :mod:`.steady` at the same accuracy; both are measured
+by ``benchmarks/steady_state.py``.
 """
 
 from __future__ import annotations
@@ -180,7 +152,7 @@ def transient(
         max_steps: default 20 000 per pitch (see the module notes for what a pitch needs).
         save_phi: angles (rad) to save at, in (0, 2 pi revolutions]; default the end of every
             pitch.
-        pcoeff, icoeff: of diffrax's PIDController (0.3 / 0.4 measured best, module notes).
+        pcoeff, icoeff: of diffrax's PIDController (0.3 / 0.4 by default, see the module notes).
         dt0: the first step (rad), default 1e-4 of a pitch (a cold start is stiff at once).
 
     Static under ``eqx.filter_jit``: ``revolutions``, ``solver``, ``max_steps`` and the Python

@@ -46,10 +46,10 @@ import numpy as np
 from .. import bearings as jb
 from .. import units as u
 from ..geometry import chambers as ch
-from ..geometry import involute
 from ..geometry.build import Geometry
 from ..geometry.tables import COL, periodic_spline_m, spline_eval
 from ..hydraulics.model import Hydraulics, Micromotion, OperatingPoint, tip_gaps
+from ..pump import involute
 from ..pump.model import Pump
 from . import losses, mesh
 

@@ -7,14 +7,19 @@ deg, written into the axis labels) and return the paths of the files they saved:
 * :mod:`.geometry`: the gear pair at a shaft angle (teeth, chambers, relief grooves, housing
   bores, throats), the chamber volumes V1(phi), V2(phi), the openings (radial, groove) and the
   gaps (throats, flank gap, tip gap) against the shaft angle; :func:`.geometry.geometry_figures`
-  draws them all for one :class:`~gpjax_pump.geometry.build.Geometry`.
+  draws them all for one :class:`~gpjax_pump.geometry.build.Geometry`;
+* :mod:`.simulate`: one operating point's chamber pressures, flow ripple, leakages, gear forces
+  over a pitch and journal-bearing loci;
+* :mod:`.sweep`: a performance map's flow, torque, losses and efficiency contours;
+* :mod:`.calibrate`: a calibration's model against the bench data.
 
 Conventions shared by the modules:
 
 * Figures are :class:`matplotlib.figure.Figure` objects with an Agg canvas, never pyplot: no
   global state, no backend selection, safe to call from a library or a test.
-* Every file is written atomically (a temporary file in the target folder, then a rename), so
-  an error never leaves a half-written figure behind.
+* Every file is written whole or not at all (:func:`.geometry.save_figure` renders into memory
+  and hands the bytes to :func:`gpjax_pump.edges.atomic_write_bytes`), so an error never leaves
+  a half-written figure behind.
 * The frame is the model's: gear 1 (driving) below with its centre at the origin, gear 2 above
   at (0, I), delivery on +x, suction on -x; shaft angles in degrees.
 

@@ -19,8 +19,7 @@ and degrees. Each function returns the path it saved; files are written atomical
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -29,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import units as u
+from ..edges import atomic_write_bytes
 
 __all__ = [
     "FIGURES",
@@ -74,28 +74,14 @@ def new_figure(figsize=(8.0, 6.0)):
 
 
 def save_figure(fig, path, *, dpi: int = 110) -> Path:
-    """Save ``fig`` to ``path`` atomically (temporary file in the same folder, then a rename).
+    """Save ``fig`` to ``path`` whole or not at all (:func:`~gpjax_pump.edges.atomic_write_bytes`).
 
     The format follows the suffix (png when there is none). Returns the path.
     """
     path = Path(path)
-    fmt = path.suffix.lstrip(".").lower() or "png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=dpi)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would outlive the rename
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.lstrip(".").lower() or "png", dpi=dpi)
+    return atomic_write_bytes(path, buffer.getvalue())
 
 
 def _deg(phi) -> np.ndarray:
@@ -450,13 +436,7 @@ def volumes_figure(phi, v1, v2, path, *, teeth: int, flow=None, title: str = "")
         axes[3].set_title(
             f"mean {q.mean() * rev:.4g} cm^3/rev, irregularity {delta:.4f}", fontsize=8
         )
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("shaft angle phi [deg]")
-    axes[-1].set_xlim(deg[0], deg[0] + 360.0)
-    fig.suptitle(title or "chamber volumes")
+    _finish_angle_axes(fig, axes, deg, title or "chamber volumes")
     return save_figure(fig, path)
 
 
@@ -493,12 +473,7 @@ def openings_figure(phi, columns: Mapping[str, np.ndarray], path, *, title: str 
     axes[0].set_title("reference chambers to the ports (mouth arc x width)", fontsize=8)
     axes[1].set_ylabel("groove overlap [mm^2]")
     axes[1].set_title("overlap of the chamber cell with the groove footprint (raw)", fontsize=8)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("shaft angle phi [deg]")
-    axes[-1].set_xlim(deg[0], deg[0] + 360.0)
-    fig.suptitle(title or "openings")
+    _finish_angle_axes(fig, axes, deg, title or "openings")
     return save_figure(fig, path)
 
 
@@ -576,14 +551,20 @@ def gaps_figure(
         twin.set_ylabel("gear 1 gap height [um]", color="C7")
         axes[3].set_ylabel("tip gap [mm]")
         axes[3].set_title("tip gaps, gears concentric in their bores", fontsize=8)
+    _finish_angle_axes(fig, axes, deg, title or "gaps")
+    return save_figure(fig, path)
+
+
+def _finish_angle_axes(fig, axes, deg, title: str) -> None:
+    """Grids and legends of panels stacked over one revolution from ``deg[0]``, the angle
+    labelled once below them, and the title."""
     for ax in axes:
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("shaft angle phi [deg]")
     axes[-1].set_xlim(deg[0], deg[0] + 360.0)
-    fig.suptitle(title or "gaps")
-    return save_figure(fig, path)
+    fig.suptitle(title)
 
 
 # --- everything for one pump ---------------------------------------------------------------------

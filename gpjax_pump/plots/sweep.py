@@ -1,4 +1,4 @@
-"""Figures of a performance map (:class:`~gpjax_pump.sweep.SweepResult`).
+"""Figures of a performance map (:class:`~gpjax_pump.maps.SweepResult`).
 
 * :func:`flow_figure`: delivered flow and volumetric efficiency against speed, one line per
   delivery pressure (line style per temperature).
@@ -179,6 +179,35 @@ def losses_figure(result, path, *, speed_rpm: float | None = None, title: str = 
     return save_figure(fig, path)
 
 
+# A contour label goes where its line lies at least this far (a fraction of the axes) inside
+# every edge: a 7-point "0.000" label centred there fits, at any rotation.
+_LABEL_MARGIN = 0.08
+
+
+def _label_inside(ax, lines, xlim, ylim) -> None:
+    """Label each contour line once, where it runs deepest inside the axes (spanning ``xlim``
+    x ``ylim``), and leave unlabelled a line that only grazes an edge or a corner.
+
+    matplotlib's own placement puts labels on any stretch of a line, an edge's included, where
+    the axes cut them off.
+    """
+    span = np.array([xlim[1] - xlim[0], ylim[1] - ylim[0]], dtype=float)
+    low = np.array([xlim[0], ylim[0]], dtype=float)
+    spots = []
+    for path in lines.get_paths():
+        if len(path.vertices) == 0:
+            continue
+        # The vertices lie on the grid's cell edges; a line's deepest point may lie between.
+        points = path.interpolated(8).vertices
+        frac = (points - low) / span
+        depth = np.min(np.concatenate([frac, 1.0 - frac], axis=1), axis=1)
+        k = int(np.argmax(depth))
+        if depth[k] >= _LABEL_MARGIN:
+            spots.append(tuple(points[k]))
+    if spots:
+        ax.clabel(lines, fontsize=7, fmt="%.3f", manual=spots)
+
+
 def efficiency_map_figure(result, path, *, temperature_C: float, title: str = "") -> Path:
     """Contours of the efficiencies over speed x delivery pressure at one temperature."""
     cols = _table(result)
@@ -200,7 +229,7 @@ def efficiency_map_figure(result, path, *, temperature_C: float, title: str = ""
             z[b, a] = values[i]
         cs = ax.contourf(speeds, pressures, np.ma.masked_invalid(z), levels=12, cmap="viridis")
         lines = ax.contour(speeds, pressures, np.ma.masked_invalid(z), levels=6, colors="k")
-        ax.clabel(lines, fontsize=7, fmt="%.3f")
+        _label_inside(ax, lines, (speeds.min(), speeds.max()), (pressures.min(), pressures.max()))
         fig.colorbar(cs, ax=ax, shrink=0.9)
         ax.set_xlabel("speed [rpm]")
         ax.set_ylabel("delivery pressure [bar]")

@@ -1,14 +1,16 @@
 """Errors of pump files: one line per problem, each naming its dotted key.
 
 A pump file is user input, so every problem says *which key* is wrong, *what value* it holds and
-*what is allowed*, in one line, without a traceback. The command line maps
-:class:`PumpFileError` to exit code 2.
+*what is allowed*, in one line, without a traceback. :class:`PumpFileError` is the pump files'
+:class:`~gpjax_pump.edges.InputError`; the command line maps it to exit code 2.
 """
 
 from __future__ import annotations
 
+from ..edges import InputError
 
-class PumpFileError(ValueError):
+
+class PumpFileError(InputError):
     """A pump file (or a ``--set`` override) that cannot be loaded.
 
     Attributes:
@@ -33,25 +35,17 @@ class PumpFileError(ValueError):
         source: str | None = None,
         problems: list[PumpFileError] | None = None,
     ):
-        self.reason = reason
         self.key = key
         self.value = value
         self.allowed = allowed
         self.source = source
-        self.problems: list[PumpFileError] = problems if problems else [self]
-        super().__init__(self._render())
+        super().__init__(reason, problems=problems)
+        # The message is the rendered text (not the bare reason), as a traceback shows it.
+        self.args = (self.render(),)
 
-    def line(self) -> str:
+    def one_line(self) -> str:
         """This problem alone, one line: ``"<source>: <key> = <value>: <reason>; allowed: ..."``."""
         return f"{self.source}: {self.reason}" if self.source else self.reason
-
-    def _render(self) -> str:
-        if self.problems == [self]:
-            return self.line()
-        return "\n".join(p.line() for p in self.problems)
-
-    def __str__(self) -> str:
-        return self._render()
 
     @property
     def keys(self) -> list[str | None]:
@@ -67,7 +61,7 @@ class PumpFileError(ValueError):
                 p.source = source
         if self.source is None:
             self.source = source
-        self.args = (self._render(),)
+        self.args = (self.render(),)
         return self
 
     @classmethod

@@ -11,11 +11,9 @@ reports all of its problems at once, one line per key.
 
 from __future__ import annotations
 
-import difflib
 import importlib.resources
 import math
 import os
-import tempfile
 import tomllib
 import warnings
 from collections.abc import Iterable, Mapping
@@ -23,6 +21,7 @@ from pathlib import Path
 
 import tomli_w
 
+from ..edges import atomic_write_text, did_you_mean, suggest
 from . import schema
 from .errors import PumpFileError, format_value, problem
 from .model import Pump, build_pump, to_values
@@ -77,10 +76,7 @@ def list_pumps() -> list[str]:
 
 def _unknown_pump(name: str) -> PumpFileError:
     names = list_pumps()
-    hint = difflib.get_close_matches(name, names, n=1, cutoff=0.5)
-    reason = f"no named pump {name!r} and no such file"
-    if hint:
-        reason += f"; did you mean {hint[0]!r}?"
+    reason = f"no named pump {name!r} and no such file" + did_you_mean(name, names, cutoff=0.5)
     return PumpFileError(
         reason + "; allowed: one of " + ", ".join(names) + " or a path to a .toml file",
         key=None,
@@ -138,23 +134,18 @@ def _parse_toml(text: str, label: str | None) -> dict:
         raise PumpFileError(f"not valid TOML: {e}", source=label) from None
 
 
+# The leaf cutoff finds a key in the wrong section ("gears.tip_clearance_mm").
+_HINT = {"cutoff": 0.6, "leaf_cutoff": 0.75}
+
+
 def _suggest(name: str, candidates: Iterable[str]) -> str | None:
-    candidates = list(candidates)
-    hit = difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
-    if hit:
-        return hit[0]
-    # A key in the wrong section: the same leaf name elsewhere ("gears.tip_clearance_mm").
-    leaf = name.rsplit(".", 1)[-1]
-    leaves = {c.rsplit(".", 1)[-1]: c for c in candidates}
-    hit = difflib.get_close_matches(leaf, list(leaves), n=1, cutoff=0.75)
-    return leaves[hit[0]] if hit else None
+    hits = suggest(name, candidates, **_HINT)
+    return hits[0] if hits else None
 
 
 def _unknown_key(key: str, value: object) -> PumpFileError:
-    hint = _suggest(key, schema.FIELDS_BY_KEY)
     reason = f"{key} = {format_value(value)}: unknown key"
-    if hint:
-        reason += f"; did you mean {hint}?"
+    reason += did_you_mean(key, schema.FIELDS_BY_KEY, quote=False, **_HINT)
     section = key.rsplit(".", 1)[0] if "." in key else None
     if section in _TABLES:
         keys = [
@@ -422,44 +413,37 @@ def load_pump(source: str | os.PathLike, overrides: list[str] | Mapping | None =
 # --- writing --------------------------------------------------------------------------------
 
 
-def _write_atomic(path: Path, text: str, overwrite: bool) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists; refusing to overwrite it")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            try:
-                # A hard link fails if the name appeared meanwhile: no race with another writer.
-                os.link(tmp, path)
-            except FileExistsError:
-                raise FileExistsError(f"{path} exists; refusing to overwrite it") from None
-            except OSError:
-                if path.exists():
-                    raise FileExistsError(f"{path} exists; refusing to overwrite it") from None
-                os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
-
-
 def export_pump(name: str, path: str | os.PathLike, *, overwrite: bool = False) -> Path:
     """Copy a named reference pump's file, comments included, to ``path`` for editing.
 
+    The copy's ``pump.name`` is the file's stem (``my-pump.toml`` -> ``"my-pump"``), so that
+    an edited copy does not report itself as the reference; every other line is kept as it is.
     Raises :class:`PumpFileError` for an unknown name and :class:`FileExistsError` when
     ``path`` exists and ``overwrite`` is false. The file appears whole or not at all.
     """
     if name not in list_pumps():
         raise _unknown_pump(name)
-    return _write_atomic(Path(path), _read_named(name), overwrite)
+    path = Path(path)
+    text = _with_pump_name(_read_named(name), path.stem)
+    return atomic_write_text(path, text, overwrite=overwrite)
+
+
+def _with_pump_name(text: str, new_name: str) -> str:
+    # Only the [pump] table's name line is rewritten, so every comment stays where it was.
+    line = tomli_w.dumps({"name": new_name})
+    lines = text.splitlines(keepends=True)
+    table = None
+    for i, old in enumerate(lines):
+        bare = old.split("#", 1)[0].strip()
+        if bare.startswith("["):
+            if table == "[pump]":  # the table has no name yet: it ends here
+                lines.insert(i, line)
+                return "".join(lines)
+            table = bare
+        elif table == "[pump]" and bare.partition("=")[0].strip() == "name":
+            lines[i] = line
+            return "".join(lines)
+    return "".join(lines) + ("" if table == "[pump]" else "\n[pump]\n") + line
 
 
 def _short_float(x: float) -> float:
@@ -508,4 +492,4 @@ def dump_pump(
     if problems:
         raise PumpFileError.collect(problems)
     validate(build_pump(check_values(values)))
-    return _write_atomic(Path(path), text, overwrite)
+    return atomic_write_text(Path(path), text, overwrite=overwrite)

@@ -3,7 +3,9 @@
 A key's name carries its unit (``module_mm``, ``height_mm``, ``air_content``...). Later tools and
 users address parameters by these dotted names (``--set gears.width_mm=15``, calibration of
 ``leakage.flank.cq_max``), so the names are part of the public API. Each key maps to one field of
-the frozen Modules in :mod:`gpjax_pump.pump.model`, where the value is stored in SI.
+the frozen Modules in :mod:`gpjax_pump.pump.model`, where the value is stored in SI; the unit
+suffixes and their SI scales are those of :data:`gpjax_pump.edges.units.UNITS`, shared with the
+bench files and the command line.
 
 ``origin`` records where a default comes from: ``"thesis"`` when the thesis states it, ``"ours"``
 when it is our assumption (the reason is in ``doc`` or in the reference pump files).
@@ -14,103 +16,59 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from .. import units as u
-
-# Scale from the unit written in a key to SI. Keys with no unit suffix are dimensionless.
-UNIT_SCALE = {
-    "": 1.0,
-    "mm": u.MM,
-    "um": u.UM,
-    "deg": u.DEG,
-    "bar": u.BAR,
-    "cm3": u.CC,
-    "GPa": u.GPA,
-}
+from ..edges import Quantity
 
 
-@dataclasses.dataclass(frozen=True)
-class FieldSpec:
-    """One key of a pump file.
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FieldSpec(Quantity):
+    """One key of a pump file: a :class:`~gpjax_pump.edges.Quantity` named by its dotted key.
 
-    Attributes:
-        key: dotted name as written in the file, e.g. ``"gears.module_mm"``.
+    Attributes (besides those of :class:`~gpjax_pump.edges.Quantity`: ``unit``, a key of
+    :data:`gpjax_pump.edges.units.UNITS`; ``kind``; the range ``low``/``high`` in file units,
+    ``None`` for unbounded, made strict by ``low_open``/``high_open``; ``choices`` of an
+    enumeration):
         path: attribute path into :class:`~gpjax_pump.pump.model.Pump`, e.g. ``("gears",
             "module")``.
-        kind: ``"float"``, ``"int"``, ``"str"`` or ``"bool"``.
-        unit: unit written in the key (a key of ``UNIT_SCALE``).
-        low, high: allowed range in file units (``None`` for unbounded); ``low_open``/``high_open``
-            make the bound strict.
-        choices: allowed values for ``str``/``int`` enumerations.
         default: value used when the key is absent; ``None`` means the key is required.
         doc: what the key means, for error messages and the README.
         origin: ``"thesis"`` or ``"ours"``.
+        differentiable: whether calibration may fit the key.
+
+    The dotted name is ``key`` (the quantity's ``name``), e.g. ``"gears.module_mm"``. A pump
+    file's messages write a unit as the key does (``cm3``, not ``cm^3``), so a spec's
+    ``unit_text`` is its suffix.
     """
 
-    key: str
     path: tuple[str, ...]
-    kind: str
-    unit: str = ""
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False
-    high_open: bool = False
-    choices: tuple | None = None
     default: object = None
     doc: str = ""
     origin: str = "ours"
     differentiable: bool = True
 
-    @property
-    def scale(self) -> float:
-        return UNIT_SCALE[self.unit]
+    def __post_init__(self):
+        if self.unit_text is None:
+            object.__setattr__(self, "unit_text", self.unit)
 
     @property
-    def numeric(self) -> bool:
-        return self.kind in ("float", "int") and self.choices is None
-
-    def allowed(self) -> str:
-        """Human-readable description of what the key accepts, for error messages."""
-        if self.choices is not None:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.kind == "bool":
-            return "true or false"
-        if self.kind == "str":
-            return "a string"
-        lo = "-inf" if self.low is None else f"{self.low:g}"
-        hi = "inf" if self.high is None else f"{self.high:g}"
-        lb = "(" if (self.low is None or self.low_open) else "["
-        hb = ")" if (self.high is None or self.high_open) else "]"
-        what = "an integer" if self.kind == "int" else "a number"
-        unit = f" {self.unit}" if self.unit else ""
-        return f"{what} in {lb}{lo}, {hi}{hb}{unit}"
-
-    def in_range(self, value) -> bool:
-        if isinstance(value, float) and math.isnan(value):
-            return False
-        if self.low is not None:
-            if value < self.low or (self.low_open and value == self.low):
-                return False
-        if self.high is not None:
-            if value > self.high or (self.high_open and value == self.high):
-                return False
-        return True
+    def key(self) -> str:
+        return self.name
 
 
 def _f(key, path, unit="", low=None, high=None, default=None, doc="", origin="ours", **kw):
     return FieldSpec(
-        key, path, "float", unit, low, high, default=default, doc=doc, origin=origin, **kw
+        key, unit, "float", low, high, path=path, default=default, doc=doc, origin=origin, **kw
     )
 
 
 def _i(key, path, low=None, high=None, default=None, doc="", origin="ours", choices=None):
     return FieldSpec(
         key,
-        path,
-        "int",
         "",
+        "int",
         low,
         high,
         choices=choices,
+        path=path,
         default=default,
         doc=doc,
         origin=origin,
@@ -121,9 +79,9 @@ def _i(key, path, low=None, high=None, default=None, doc="", origin="ours", choi
 def _s(key, path, choices, default=None, doc="", origin="ours"):
     return FieldSpec(
         key,
-        path,
-        "str",
+        kind="str",
         choices=choices,
+        path=path,
         default=default,
         doc=doc,
         origin=origin,
@@ -135,16 +93,16 @@ FIELDS: tuple[FieldSpec, ...] = (
     # --- metadata ------------------------------------------------------------------------------
     FieldSpec(
         "pump.name",
-        ("name",),
-        "str",
+        kind="str",
+        path=("name",),
         default="unnamed",
         doc="name of the pump",
         differentiable=False,
     ),
     FieldSpec(
         "pump.description",
-        ("description",),
-        "str",
+        kind="str",
+        path=("description",),
         default="",
         doc="free text",
         differentiable=False,
@@ -304,8 +262,8 @@ FIELDS: tuple[FieldSpec, ...] = (
     ),
     FieldSpec(
         "bearings.finite_length_correction",
-        ("bearings", "finite_length_correction"),
-        "bool",
+        kind="bool",
+        path=("bearings", "finite_length_correction"),
         default=True,
         differentiable=False,
         doc="apply Booker's finite-length factor Pi (Eq. 174) to the long solution",

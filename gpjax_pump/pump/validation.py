@@ -1,7 +1,7 @@
 """Physical consistency of a pump: the checks a schema range cannot express.
 
 The schema bounds each key on its own; here the keys are checked together, from the closed-form
-gear relations of :mod:`gpjax_pump.geometry.involute`: gears that interfere, a pointed tooth, a
+gear relations of :mod:`gpjax_pump.pump.involute`: gears that interfere, a pointed tooth, a
 tool rounding that does not fit the rack, a tip that hits the other gear's root, a contact ratio
 below one, housing walls that end inside the mesh or do not seal, grooves that cannot reach the
 mesh, a shaft that cuts the teeth. Each error names the key most responsible and what would be
@@ -19,7 +19,7 @@ import math
 from collections.abc import Callable, Iterable
 
 from .. import units as u
-from ..geometry import involute as inv
+from . import involute as inv
 from . import schema
 from .errors import PumpFileError, problem
 from .model import Pump, get_value

@@ -1,5 +1,8 @@
 """Closed-form relations of identical involute spur gears cut by a rack (thesis §2.2.1-2.2.2).
 
+They belong to the pump's definition rather than to its geometry: :mod:`.validation` checks a
+pump file with them before any table is built, and :mod:`gpjax_pump.geometry` builds on them.
+
 All functions are pure ``jax.numpy`` and differentiable; they accept Python floats too. Lengths in
 metres, angles in radians. The pump's two gears are identical (same z, m, alpha, x and tool), so
 the pair relations below are written for that case; Eq. 16 reduces to Eq. 17.

@@ -1,0 +1,317 @@
+"""The generic reader of the bench CSV files: text, metadata lines, header, cells, numbers.
+
+A bench CSV is UTF-8 text (a byte-order mark allowed): optional ``# key: value`` metadata lines
+and free ``#`` comments before the header, the header naming the columns, then one row per
+line, comma-separated, quoted cells allowed but not across lines. :func:`parse_table` splits the
+text and reports every structural problem with its row (header = row 1) and physical line;
+:func:`numeric_column` reads a column as finite numbers in its range. What the columns mean is
+the formats' business (:mod:`.performance`, :mod:`.ripple`).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import re
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from ..edges.problems import MAX_REPORTED_PROBLEMS, Problems
+from .columns import ColumnSpec, unknown_name
+from .errors import BenchFileError
+
+__all__ = [
+    "LINE_SPLIT",
+    "META",
+    "META_KEY",
+    "Table",
+    "freeze",
+    "meta_str",
+    "number",
+    "numeric_column",
+    "parse_table",
+    "read_text",
+    "split_cells",
+]
+
+LINE_SPLIT = re.compile(r"\r\n|\r|\n")
+META = re.compile(r"#\s*([A-Za-z_][A-Za-z0-9_.\-]*)\s*:(.*)$")
+META_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*\Z")
+
+
+def read_text(path: Path) -> str:
+    """The text of a bench file; :class:`BenchFileError` for a file that is missing, cannot be
+    read or is not UTF-8 (naming the line of the first bad byte)."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError as e:
+        raise BenchFileError(path, "file not found") from e
+    except IsADirectoryError as e:
+        raise BenchFileError(path, "is a folder, not a file") from e
+    except OSError as e:
+        raise BenchFileError(path, f"cannot read the file ({e.strerror or e})") from e
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise BenchFileError(
+            path, "the file is not valid UTF-8 text; save it as UTF-8 (CSV UTF-8)", line=line
+        ) from e
+
+
+def split_cells(line: str) -> list[str]:
+    """Cells of one physical line (quoted cells allowed, but not across lines); stripped."""
+    if '"' not in line:
+        return [c.strip() for c in line.split(",")]
+    return [c.strip() for c in next(csv.reader([line], strict=True))]
+
+
+@dataclasses.dataclass
+class Table:
+    """A CSV split into its parts: the cells as text, not yet read as numbers."""
+
+    header: list[str]
+    header_line: int  # 1-based physical line
+    cells: list[list[str]]  # data rows, each as long as the header
+    rows: list[int]  # spreadsheet row of each data row (header = 1)
+    lines: list[int]  # physical line of each data row
+    metadata: dict[str, str]
+    meta_lines: dict[str, int]
+    comments: list[str]
+    suggested: set[str]
+
+
+def parse_table(
+    text: str, path: Path | None, specs: Mapping[str, ColumnSpec], probs: Problems
+) -> Table | None:
+    """Split ``text`` into metadata, header and rows; structural problems go to ``probs``.
+
+    Returns ``None`` when the structure is too broken to look at cells.
+    """
+    lines = LINE_SPLIT.split(text)
+    if lines and lines[-1] == "":
+        lines.pop()
+    metadata: dict[str, str] = {}
+    meta_lines: dict[str, int] = {}
+    comments: list[str] = []
+    h = None
+    for i, raw in enumerate(lines):
+        s = raw.strip()
+        if not s:
+            continue
+        if s.startswith("#"):
+            m = META.match(s)
+            if m:
+                key, value = m.group(1), m.group(2).strip()
+                if key in metadata and metadata[key] != value:
+                    probs.add(
+                        f"metadata key {key!r} is given twice with different values "
+                        f"(line {meta_lines[key]}: {metadata[key]!r}, here: {value!r}); keep one",
+                        line=i + 1,
+                        column=key,
+                    )
+                elif key not in metadata:
+                    metadata[key] = value
+                    meta_lines[key] = i + 1
+            else:
+                c = s[1:].strip()
+                if c:
+                    comments.append(c)
+            continue
+        h = i
+        break
+    example = ",".join(specs) if len(specs) <= 2 else ",".join([*list(specs)[:5], "..."])
+    if h is None:
+        what = "empty" if not any(x.strip() for x in lines) else "only comment lines"
+        probs.add(f"the file is {what}: expected a header line naming the columns, e.g. {example}")
+        return None
+
+    hline = h + 1
+    try:
+        header = split_cells(lines[h])
+    except csv.Error as e:
+        probs.add(f"cannot split the header into cells ({e})", row=1, line=hline)
+        return None
+    if len(header) == 1 and (";" in header[0] or "\t" in header[0]):
+        sep = "';'" if ";" in header[0] else "a tab"
+        probs.add(
+            f"the header has a single column: the file seems to use {sep} as separator; "
+            "bench files are comma-separated (use '.' as decimal point)",
+            row=1,
+            line=hline,
+        )
+        return None
+
+    if len(header) == 1 and META.match("#" + header[0]) and header[0] not in specs:
+        probs.add(
+            f"this line should be the header but looks like a metadata line ({header[0][:40]!r}) "
+            "without its leading '#'; metadata lines start with '# key: value'",
+            row=1,
+            line=hline,
+        )
+        return None
+    if sum(isinstance(number(c), float) for c in header) > len(header) // 2:
+        probs.add(
+            "this line should be the header but holds numbers; the first line after the '#' "
+            f"comments must name the columns, e.g. {example}",
+            row=1,
+            line=hline,
+        )
+        return None
+
+    seen: dict[str, int] = {}
+    suggested: set[str] = set()  # columns an unknown-column message already points to
+    broken = False
+    for j, name in enumerate(header):
+        if not name:
+            probs.add(
+                f"column {j + 1} of the header has no name (a stray comma?); "
+                "every column needs one of: " + ", ".join(specs),
+                row=1,
+                line=hline,
+            )
+            broken = True
+        elif name in seen:
+            probs.add(
+                f"column name appears twice (columns {seen[name] + 1} and {j + 1}); "
+                "each column may appear once",
+                row=1,
+                column=name,
+                line=hline,
+            )
+            broken = True
+        else:
+            seen[name] = j
+            if name not in specs:
+                reason, meant = unknown_name(name, list(specs.values()))
+                probs.add(reason, row=1, column=name, line=hline)
+                if meant is not None:
+                    suggested.add(meant)
+
+    cells: list[list[str]] = []
+    rows: list[int] = []
+    rlines: list[int] = []
+    n = len(header)
+    for i in range(h + 1, len(lines)):
+        raw = lines[i]
+        row, lno = i - h + 1, i + 1
+        if not raw.strip():
+            continue
+        if probs.full():
+            break
+        if raw.lstrip().startswith("#"):
+            probs.add(
+                "comment lines are allowed only before the header; delete it or move it to the top",
+                row=row,
+                line=lno,
+            )
+            continue
+        try:
+            c = split_cells(raw)
+        except csv.Error as e:
+            probs.add(
+                f"cannot split the row into cells ({e}); quotes must be balanced and a quoted "
+                "cell may not span lines",
+                row=row,
+                line=lno,
+            )
+            continue
+        if c == header:
+            probs.add(
+                "the row repeats the header (were two files pasted together?); keep one header",
+                row=row,
+                line=lno,
+            )
+            continue
+        if len(c) != n:
+            probs.add(
+                f"the row has {len(c)} cells but the header has {n} columns; "
+                "every row needs one cell per column",
+                row=row,
+                line=lno,
+            )
+            continue
+        cells.append(c)
+        rows.append(row)
+        rlines.append(lno)
+    if broken:
+        return None
+    if not cells and not any(p.row is not None and p.row > 1 for p in probs.items):
+        probs.add(
+            "the file has a header but no data rows; add at least one row below the header",
+            row=1,
+            line=hline,
+        )
+    return Table(header, hline, cells, rows, rlines, metadata, meta_lines, comments, suggested)
+
+
+def number(cell: str) -> float | str:
+    """A finite float, or the reason why ``cell`` is not one."""
+    if cell == "":
+        return "empty cell; every cell of a present column must hold a number"
+    try:
+        v = float(cell)
+    except ValueError:
+        shown = cell if len(cell) <= 40 else cell[:37] + "..."
+        extra = " (use '.' as decimal point)" if re.fullmatch(r"[+-]?\d+,\d+", cell) else ""
+        return f"{shown!r} is not a number{extra}"
+    if math.isnan(v):
+        return "NaN is not allowed; a value must be measured (write partial data as a second file)"
+    if math.isinf(v):
+        return f"{cell!r} is not a finite number"
+    return v
+
+
+def numeric_column(table: Table, j: int, spec: ColumnSpec, probs: Problems) -> np.ndarray | None:
+    """Column ``j`` as floats in file units, range-checked; ``None`` if any cell is bad."""
+    strs = [r[j] for r in table.cells]
+    try:
+        vals = np.asarray(strs, dtype=np.float64)
+        clean = bool(np.isfinite(vals).all())
+    except ValueError:
+        clean = False
+    if not clean:  # slow path: say what is wrong with each bad cell
+        parsed = []
+        for k, cell in enumerate(strs):
+            v = number(cell)
+            if isinstance(v, str):
+                probs.add(v, table.rows[k], spec.name, table.lines[k])
+                if probs.full():
+                    return None
+                parsed.append(math.nan)
+            else:
+                parsed.append(v)
+        vals = np.asarray(parsed, dtype=np.float64)
+        if not np.isfinite(vals).all():
+            return None
+    inside = spec.in_range(vals)
+    if not inside.all():
+        for k in np.flatnonzero(~inside)[:MAX_REPORTED_PROBLEMS]:
+            extra = ""
+            if spec.name == "speed_rpm" and vals[k] <= 0:
+                extra = " (speed is a magnitude; the rotation sense belongs to the pump file)"
+            probs.add(
+                f"{spec.name} = {strs[k]} is out of range; allowed: {spec.allowed()}{extra}",
+                table.rows[k],
+                spec.name,
+                table.lines[k],
+            )
+        return None
+    return vals
+
+
+def freeze(a: np.ndarray) -> np.ndarray:
+    """A read-only float64 copy."""
+    a = np.array(a, dtype=np.float64, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+def meta_str(v) -> str:
+    """A metadata value as text, booleans spelled as in TOML."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return str(v)
