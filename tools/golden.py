@@ -20,77 +20,22 @@ GOLDEN = ROOT / "tests" / "golden"
 
 # Each entry: a name, then the CLI's arguments; "{tmp}" is a fresh folder of the run.
 COMMANDS: dict[str, list[str]] = {
-    "check": ["check", "ref-8.2cc", "--json"],
-    "oil": ["oil", "--temperature-c", "40", "--pressure-bar", "150", "--json"],
-    "bearing": [
-        "bearing",
-        "--load-N",
-        "8000",
-        "--speed-rpm",
-        "2000",
-        "--viscosity-Pa-s",
-        "0.03",
-        "--diameter-mm",
-        "16",
-        "--length-mm",
-        "15",
-        "--clearance-mm",
-        "0.02",
-        "--json",
-    ],
-    "geometry": ["geometry", "ref-8.2cc", "--json"],
-    "simulate": [
-        "simulate",
-        "ref-8.2cc",
-        "--speed-rpm",
-        "2000",
-        "--pressure-bar",
-        "150",
-        "--json",
-    ],
-    "sweep": [
-        "sweep",
-        "ref-8.2cc",
-        "--speeds-rpm",
-        "1000,2000",
-        "--pressures-bar",
-        "50,150",
-        "--temperatures-c",
-        "40",
-        "--out",
-        "{tmp}/map",
-        "--no-plot",
-        "--json",
-    ],
-    "bench_synth": [
-        "bench",
-        "synth",
-        "ref-8.2cc",
-        "--speeds-rpm",
-        "1000,2000",
-        "--pressures-bar",
-        "50,150",
-        "--temperatures-c",
-        "40",
-        "--set",
-        "lateral_gap.height_mm=0.013",
-        "--noise",
-        "none",
-        "--out",
-        "{tmp}/bench.csv",
-        "--json",
-    ],
-    "calibrate": [
-        "calibrate",
-        "ref-8.2cc",
-        "--bench",
-        "{tmp}/bench.csv",
-        "--fit",
-        "lateral_gap.height_mm",
-        "--max-steps",
-        "8",
-        "--json",
-    ],
+    name: args.split()
+    for name, args in {
+        "check": "check ref-8.2cc --json",
+        "oil": "oil --temperature-c 40 --pressure-bar 150 --json",
+        "bearing": "bearing --load-N 8000 --speed-rpm 2000 --viscosity-Pa-s 0.03 "
+        "--diameter-mm 16 --length-mm 15 --clearance-mm 0.02 --json",
+        "geometry": "geometry ref-8.2cc --json",
+        "simulate": "simulate ref-8.2cc --speed-rpm 2000 --pressure-bar 150 --json",
+        "sweep": "sweep ref-8.2cc --speeds-rpm 1000,2000 --pressures-bar 50,150 "
+        "--temperatures-c 40 --out {tmp}/map --no-plot --json",
+        "bench_synth": "bench synth ref-8.2cc --speeds-rpm 1000,2000 --pressures-bar 50,150 "
+        "--temperatures-c 40 --set lateral_gap.height_mm=0.013 --noise none "
+        "--out {tmp}/bench.csv --json",
+        "calibrate": "calibrate ref-8.2cc --bench {tmp}/bench.csv --fit lateral_gap.height_mm "
+        "--max-steps 8 --json",
+    }.items()
 }
 
 # Keys whose values are wall times, paths, cache facts or the number of JAX devices the points
