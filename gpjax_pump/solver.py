@@ -16,6 +16,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from . import coupling as cp
 from .edges import Quantity
@@ -204,6 +205,23 @@ def check_operating_point(
                     )
                 )
                 break
+    # The model has no reverse flow: delivery below suction converges to a meaningless state.
+    # Equal pressures (no load) are allowed, as in bench files.
+    pd, ps = np.broadcast_arrays(
+        np.asarray(p_delivery_bar, dtype=float), np.asarray(p_suction_bar, dtype=float)
+    )
+    low = np.flatnonzero(pd.ravel() < ps.ravel())
+    if low.size:
+        x, y = float(pd.ravel()[low[0]]), float(ps.ravel()[low[0]])
+        problems.append(
+            PumpFileError(
+                f"operating point: p_delivery_bar = {x:g} bar is below p_suction_bar = {y:g} "
+                "bar; delivery pressure must not be below suction pressure (both gauge)",
+                key="p_delivery_bar",
+                value=x,
+                allowed=f"a delivery pressure >= the suction pressure ({y:g} bar)",
+            )
+        )
     if problems:
         raise PumpFileError(problems[0].reason, key=problems[0].key, problems=problems)
 

@@ -256,6 +256,19 @@ def number(cell: str) -> float | str:
         v = float(cell)
     except ValueError:
         shown = cell if len(cell) <= 40 else cell[:37] + "..."
+        if re.fullmatch(r"[+-]?[1-9]\d{0,2},\d{3}", cell):
+            # "1,500" is 1500 with a thousands separator or 1.5 with a decimal comma: a hint
+            # toward either could turn the cell into the wrong number, so ask.
+            decimal = cell.replace(",", ".").rstrip("0").rstrip(".")
+            return (
+                f"{shown!r} is ambiguous: ',' may be a thousands separator or a decimal comma; "
+                f"write {cell.replace(',', '')} or {decimal}, whichever is meant"
+            )
+        if re.fullmatch(r"[+-]?[1-9]\d{0,2}(?:,\d{3})+(?:\.\d*)?", cell):
+            return (
+                f"{shown!r} is not a number (',' looks like a thousands separator; "
+                f"write {cell.replace(',', '')})"
+            )
         extra = " (use '.' as decimal point)" if re.fullmatch(r"[+-]?\d+,\d+", cell) else ""
         return f"{shown!r} is not a number{extra}"
     if math.isnan(v):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 import traceback
 from collections.abc import Sequence
@@ -87,6 +88,57 @@ def _add_global_options_everywhere(parser: argparse.ArgumentParser) -> None:
         _add_global_options_everywhere(sub)
 
 
+# A number, or a range start:stop[:step], or a comma list of those (the grid-axis syntax).
+_NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_RANGE = rf"{_NUMBER}(?::{_NUMBER}){{0,2}}"
+_NUMBERS = re.compile(rf"{_RANGE}(?:,{_RANGE})*")
+
+
+def _value_options(parser: argparse.ArgumentParser) -> set[str]:
+    """The option strings, of every command, that take exactly one value."""
+    found = {
+        flag
+        for action in parser._actions
+        if action.option_strings and action.nargs is None
+        for flag in action.option_strings
+    }
+    for sub in _subparsers_of(parser):
+        found |= _value_options(sub)
+    return found
+
+
+def join_negative_values(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
+    """``argv`` with ``--opt -10,20`` written as ``--opt=-10,20``.
+
+    argparse takes a value starting with '-' for an option unless it is a plain negative
+    number, so a list (``-10,20``), a range (``-20:40:10``) or an exponent (``-1e3``) after an
+    option would be refused as "expected one argument". Only values that read as numbers are
+    joined: whether a negative value is allowed is the range check's decision, with its own
+    message.
+    """
+    flags = _value_options(parser)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        token = argv[i]
+        if token == "--":
+            out.extend(argv[i:])
+            break
+        nxt = argv[i + 1] if i + 1 < len(argv) else None
+        if (
+            token in flags
+            and nxt is not None
+            and nxt.startswith("-")
+            and _NUMBERS.fullmatch(nxt.strip())
+        ):
+            out.append(f"{token}={nxt}")
+            i += 2
+            continue
+        out.append(token)
+        i += 1
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every command of :data:`COMMANDS` registered."""
     from .. import __version__
@@ -149,7 +201,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         info(f"error: {_one_line(exc)}")
         return EXIT_ERROR
     try:
-        args = parser.parse_args(None if argv is None else list(argv))
+        raw = sys.argv[1:] if argv is None else list(argv)
+        args = parser.parse_args(join_negative_values(parser, raw))
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
         code = exc.code
         return code if isinstance(code, int) else (EXIT_OK if code is None else EXIT_USAGE)

@@ -18,6 +18,7 @@ from .common import (
     UsageError,
     add_json_option,
     add_pump_argument,
+    check_output_file,
     emit,
     geometry_of,
     info,
@@ -64,8 +65,11 @@ def register(subparsers) -> argparse.ArgumentParser:
         default="default",
         help="'default': thesis Table 16 sensor noise; 'none': the model's values",
     )
-    synth.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    synth.add_argument(
+        "--seed", type=int, default=0, help="seed of the noise, an integer >= 0 (default 0)"
+    )
     synth.add_argument("--out", required=True, metavar="FILE.csv", help="the file to write")
+    synth.add_argument("--force", action="store_true", help="overwrite FILE.csv if it exists")
     add_json_option(synth)
     synth.set_defaults(handler=run_synth)
     return parser
@@ -75,6 +79,11 @@ def run_synth(args: argparse.Namespace) -> int:
     from .. import solver as sim
     from ..bench.synth import SynthError, check_grid, synthesize, write_synthetic
 
+    if args.seed < 0:
+        # numpy's default_rng refuses a negative seed only once the model has been solved.
+        raise UsageError(
+            f"--seed {args.seed}: negative; allowed: an integer >= 0 (the noise's seed)"
+        )
     speeds = parse_axis("--speeds-rpm", args.speeds_rpm)
     pressures = parse_axis("--pressures-bar", args.pressures_bar)
     temps = parse_axis("--temperatures-c", args.temperatures_c)
@@ -85,11 +94,10 @@ def run_synth(args: argparse.Namespace) -> int:
         for p in pressures:
             for t in temps:
                 sim.check_operating_point(n, p, args.suction_bar, t)
-    from pathlib import Path
-
-    out = Path(args.out)
-    if out.exists() and out.is_dir():
-        raise UsageError(f"--out {args.out}: is a folder; allowed: a file path (FILE.csv)")
+    out = check_output_file("--out", args.out)
+    if out.exists() and not args.force:
+        # The file may hold real measurements; replacing it must be asked for.
+        raise UsageError(f"--out {args.out}: exists; refusing to overwrite it (use --force)")
     pump, _ = load_pump_from_args(args, echo_warnings=True)
     say = None if args.json else info
     t0 = time.perf_counter()

@@ -74,6 +74,11 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="write the calibrated pump file, calibration.json and PNG figures into DIR",
     )
     parser.add_argument("--no-plots", action="store_true", help="with --out: no figures")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="with --out: overwrite the pump file and calibration.json of an earlier run",
+    )
     add_json_option(parser)
     parser.set_defaults(handler=run)
     return parser
@@ -101,6 +106,14 @@ def run(args: argparse.Namespace) -> int:
     except BenchFileError as e:
         raise UsageError(str(e)) from None
     pump, pump_warnings = load_pump_from_args(args, echo_warnings=True)
+    stem = (pump.name or Path(str(args.pump)).stem or "pump").replace("/", "_")
+    if out is not None and not args.force:
+        # An earlier calibration's pump file and report are results; keep them unless asked.
+        for name in (f"{stem}-calibrated.toml", "calibration.json"):
+            if (out / name).exists():
+                raise UsageError(
+                    f"--out {args.out}: {out / name} exists; refusing to overwrite it (use --force)"
+                )
     # Bounds and targets are checked here, before the geometry is built.
     cal.bounds_for(pump, keys, bounds)
     if targets:
@@ -130,7 +143,6 @@ def run(args: argparse.Namespace) -> int:
     pump_file = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        stem = (pump.name or Path(str(args.pump)).stem or "pump").replace("/", "_")
         pump_file = str(res.write_pump(out / f"{stem}-calibrated.toml"))
         files = [pump_file]
         if not args.no_plots:

@@ -108,14 +108,26 @@ def _read_source(source: str | os.PathLike) -> tuple[str, str]:
         return _read_named(source), source
     path = Path(source)
     label = os.fspath(source)
-    if path.is_file():
+    try:
+        # is_file() raises rather than answers for some bad names (ENAMETOOLONG).
+        is_file, exists = path.is_file(), path.exists()
+    except (OSError, ValueError) as e:
+        reason = getattr(e, "strerror", None) or str(e)
+        raise PumpFileError(
+            f"not a usable file name ({reason}); allowed: a pump name or a TOML file",
+            value=label,
+            source=label,
+        ) from None
+    if is_file:
         try:
-            return path.read_text(encoding="utf-8"), label
+            # A byte-order mark (as Windows editors write) is not TOML; the bench loader also
+            # ignores one.
+            return path.read_text(encoding="utf-8-sig"), label
         except UnicodeDecodeError as e:
             raise PumpFileError(f"not a UTF-8 text file ({e.reason})", source=label) from None
         except OSError as e:
             raise PumpFileError(f"cannot read the file ({e.strerror})", source=label) from None
-    if path.exists():
+    if exists:
         raise PumpFileError("not a file; allowed: a pump name or a TOML file", source=label)
     looks_like_name = isinstance(source, str) and os.sep not in source and "/" not in source
     if looks_like_name and not source.endswith(".toml"):
@@ -127,9 +139,41 @@ def _read_source(source: str | os.PathLike) -> tuple[str, str]:
     )
 
 
+# No pump-file value nests more than a few levels; a deeper one is refused before the
+# recursive parser, flattening or message formatting can exhaust Python's stack.
+MAX_NESTING = 32
+
+
+def _nesting_depth(value: object) -> int:
+    depth, level = 0, [value]
+    while level:
+        depth += 1
+        nxt: list = []
+        for v in level:
+            if isinstance(v, dict):
+                nxt.extend(v.values())
+            elif isinstance(v, list):
+                nxt.extend(v)
+        level = nxt
+    return depth - 1
+
+
+def _loads(text: str) -> dict:
+    """``tomllib.loads``, with input nested too deeply for it raised as a decode error."""
+    try:
+        table = tomllib.loads(text)
+    except RecursionError:
+        table = None
+    if table is None or _nesting_depth(table) > MAX_NESTING:
+        raise tomllib.TOMLDecodeError(
+            f"arrays or tables nested more than {MAX_NESTING} levels deep"
+        )
+    return table
+
+
 def _parse_toml(text: str, label: str | None) -> dict:
     try:
-        return tomllib.loads(text)
+        return _loads(text)
     except tomllib.TOMLDecodeError as e:
         raise PumpFileError(f"not valid TOML: {e}", source=label) from None
 
@@ -224,7 +268,7 @@ def parse_override(text: str) -> tuple[str, object]:
     if spec is None:
         raise _unknown_key(key, raw)
     try:
-        parsed = tomllib.loads(f"v = {raw}")
+        parsed = _loads(f"v = {raw}")
         if set(parsed) != {"v"}:
             raise tomllib.TOMLDecodeError("more than one value")
         value = parsed["v"]

@@ -9,7 +9,8 @@ allowed; questionable but usable choices come back as warnings.
 
 Positive clearances are schema ranges (``housing.tip_clearance_mm`` and
 ``bearings.radial_clearance_mm`` are open at 0, so the bore always clears the tip circle); the one
-the schema leaves closed, ``lateral_gap.height_mm``, is checked here.
+the schema leaves closed, ``lateral_gap.height_mm``, is checked here, and so is the bearings'
+clearance ratio C/R against :data:`CLEARANCE_RATIO`.
 """
 
 from __future__ import annotations
@@ -24,7 +25,13 @@ from . import schema
 from .errors import PumpFileError, problem
 from .model import Pump, get_value
 
-__all__ = ["PumpSummary", "summarize", "validate"]
+__all__ = ["CLEARANCE_RATIO", "PumpSummary", "summarize", "validate"]
+
+# Radial clearance over journal radius, C/R. Hydrodynamic journal bearings are made with
+# 0.0005-0.005; the band is wider so that unusual but real designs (and a calibration
+# exploring around them) still load, while a clearance the size of the shaft, for which the
+# thin-film Reynolds models mean nothing, is refused.
+CLEARANCE_RATIO = (1e-4, 0.02)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -448,6 +455,15 @@ def validate(pump: Pump, *, changed: Iterable[str] = ()) -> list[str]:
             "bearings.journal_diameter_mm",
             f"the shaft would cut the teeth (root diameter {_mm(2 * s.root_radius)})",
             f"less than {_mm(2 * s.root_radius)}",
+        )
+    ratio = float(b.radial_clearance) / r_journal
+    if not CLEARANCE_RATIO[0] <= ratio <= CLEARANCE_RATIO[1]:
+        lo, hi = CLEARANCE_RATIO
+        err(
+            "bearings.radial_clearance_mm",
+            f"clearance ratio C/R = {ratio:.3g} with a journal radius of {_mm(r_journal)}: "
+            "no journal bearing is made so " + ("tight" if ratio < lo else "loose"),
+            f"C/R in [{lo:g}, {hi:g}], i.e. {_mm(lo * r_journal)} to {_mm(hi * r_journal)}",
         )
     r_hole = float(lat.drain_inner_radius)
     if r_hole >= s.root_radius:
