@@ -11,6 +11,8 @@ what this module lists in ``__all__``; everything else may change. In the order 
 - a map: :func:`sweep`;
 - bench data and calibration: :func:`load_performance_csv`, :func:`load_ripple_csv`,
   :func:`write_performance_csv`, :func:`calibrate`;
+- figures (PNG, matplotlib's Agg backend): :func:`geometry_figures`, :func:`simulate_figures`,
+  :func:`sweep_figures`, :func:`calibration_figures`;
 - compiled programs kept between processes: :func:`enable_compilation_cache`;
 - bad input raises an :class:`InputError` (:class:`PumpFileError`, :class:`BenchFileError`) that
   names the key, file, row or column.
@@ -44,6 +46,10 @@ from .geometry.build import build_geometry as build_geometry
 from .hydraulics.model import OperatingPoint as OperatingPoint
 from .maps import SweepResult as SweepResult
 from .maps import sweep as sweep
+from .plots.calibrate import calibration_figures as calibration_figures
+from .plots.geometry import geometry_figures as geometry_figures
+from .plots.simulate import simulate_figures as simulate_figures
+from .plots.sweep import sweep_figures as sweep_figures
 from .pump.errors import PumpFileError as PumpFileError
 from .pump.loader import dump_pump as dump_pump
 from .pump.loader import export_pump as export_pump
@@ -82,9 +88,11 @@ __all__ = [
     "build_model",
     "build_pump",
     "calibrate",
+    "calibration_figures",
     "dump_pump",
     "enable_compilation_cache",
     "export_pump",
+    "geometry_figures",
     "get_value",
     "iso_vg46",
     "list_pumps",
@@ -95,10 +103,12 @@ __all__ = [
     "operating_point",
     "set_si",
     "simulate",
+    "simulate_figures",
     "solve",
     "solve_hydraulics",
     "summarize",
     "sweep",
+    "sweep_figures",
     "to_engineering",
     "validate",
     "write_performance_csv",

@@ -82,3 +82,20 @@ def test_tests_and_notebooks_use_no_private_module_of_the_package():
             if private in text and path.name not in ("test_config.py", "test_public_api.py"):
                 bad.append(f"{path.name}: {private}")
     assert bad == []
+
+
+def test_the_readme_and_the_notebooks_use_only_the_declared_api():
+    import json
+    import re
+
+    root = PACKAGE.parent
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    code = re.findall(r"```python\n(.*?)```", readme, re.S)
+    for nb in sorted((root / "notebooks").glob("*.ipynb")):
+        cells = json.loads(nb.read_text(encoding="utf-8"))["cells"]
+        code += ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
+    assert code
+    text = "\n".join(code)
+    assert re.findall(r"(?:from|import) gpjax_pump\.\w+", text) == []
+    used = set(re.findall(r"\bgp\.(\w+)", text))
+    assert used and used <= set(gp.__all__), used - set(gp.__all__)
