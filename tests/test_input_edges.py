@@ -61,14 +61,19 @@ def test_overlong_file_name_is_a_pump_file_error(tmp_path, capsys):
 # --- bench synth ----------------------------------------------------------------------------
 
 
+def _refuse(message: str):
+    def refuse(*args, **kwargs):
+        raise AssertionError(message)
+
+    return refuse
+
+
 @pytest.fixture
 def no_solve(monkeypatch):
     """Any solve fails the test: these checks must come before the work."""
     import gpjax_pump.bench.synth as synth
 
-    def refuse(*args, **kwargs):
-        raise AssertionError("the model was solved before the input was checked")
-
+    refuse = _refuse("the model was solved before the input was checked")
     monkeypatch.setattr(synth, "synthesize", refuse)
     monkeypatch.setattr("gpjax_pump.cli.bench.geometry_of", refuse)
 
@@ -232,9 +237,7 @@ def test_bench_synth_output_folder_is_checked_before_the_solve(tmp_path, capsys,
 def no_calibration(monkeypatch):
     import gpjax_pump.calibration as cal
 
-    def refuse(*args, **kwargs):
-        raise AssertionError("the calibration ran before the outputs were checked")
-
+    refuse = _refuse("the calibration ran before the outputs were checked")
     monkeypatch.setattr(cal, "calibrate", refuse)
     monkeypatch.setattr("gpjax_pump.cli.calibrate.geometry_of", refuse)
 

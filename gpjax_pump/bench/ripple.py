@@ -335,40 +335,39 @@ def _is_number(v) -> bool:
     return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
 
 
+def _report_intervals(table: Table, probs: Problems, ks: np.ndarray, message, summary) -> None:
+    """One problem per interval ``k`` (on the row that ends it) for the first five of ``ks``,
+    then ``summary`` when there are more."""
+    for k in ks[:5]:
+        probs.add(message(k), table.rows[k + 1], "time_s", table.lines[k + 1])
+    if ks.size > 5:
+        probs.add(summary, column="time_s")
+
+
 def _check_time(table: Table, t: np.ndarray, probs: Problems) -> float | None:
     dt = np.diff(t)
     back = np.flatnonzero(dt <= 0)
     if back.size:
-        for k in back[:5]:
-            probs.add(
-                f"time_s = {t[k + 1]:.9g} is not after the "
-                f"previous row's {t[k]:.9g}; time must be strictly increasing (sort the rows, "
-                "remove repeated samples)",
-                table.rows[k + 1],
-                "time_s",
-                table.lines[k + 1],
-            )
-        if back.size > 5:
-            probs.add(f"time_s decreases or repeats at {back.size} rows in all; only the first 5 "
-                      "are listed", column="time_s")  # fmt: skip
+        _report_intervals(
+            table, probs, back,
+            lambda k: f"time_s = {t[k + 1]:.9g} is not after the previous row's {t[k]:.9g}; "
+            "time must be strictly increasing (sort the rows, remove repeated samples)",
+            f"time_s decreases or repeats at {back.size} rows in all; only the first 5 are listed",
+        )  # fmt: skip
         return None
     med = float(np.median(dt))
     rate = 1.0 / med
     jitter = np.abs(dt / med - 1.0)
     bad = np.flatnonzero(jitter > RIPPLE_MAX_JITTER)
     if bad.size:
-        for k in bad[:5]:
-            probs.add(
-                f"irregular sampling: interval from the previous row is {dt[k]:.6g} s but the "
-                f"median interval is {med:.6g} s (found rate {rate:.6g} Hz), relative jitter "
-                f"{jitter[k]:.2g}; it must stay below {RIPPLE_MAX_JITTER:g} (resample the record, "
-                "or write time with more digits)",
-                table.rows[k + 1],
-                "time_s",
-                table.lines[k + 1],
-            )
-        if bad.size > 5:
-            probs.add(f"irregular sampling at {bad.size} of {dt.size} intervals in all (found rate "
-                      f"{rate:.6g} Hz); only the first 5 are listed", column="time_s")  # fmt: skip
+        _report_intervals(
+            table, probs, bad,
+            lambda k: f"irregular sampling: interval from the previous row is {dt[k]:.6g} s but "
+            f"the median interval is {med:.6g} s (found rate {rate:.6g} Hz), relative jitter "
+            f"{jitter[k]:.2g}; it must stay below {RIPPLE_MAX_JITTER:g} (resample the record, "
+            "or write time with more digits)",
+            f"irregular sampling at {bad.size} of {dt.size} intervals in all (found rate "
+            f"{rate:.6g} Hz); only the first 5 are listed",
+        )  # fmt: skip
         return None
     return rate

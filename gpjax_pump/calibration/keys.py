@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Mapping, Sequence
 
+from ..edges import suggest
 from ..pump import schema
 from ..pump.errors import PumpFileError
 from ..pump.model import Pump, get_si
@@ -63,7 +63,7 @@ def check_fit_keys(keys: Sequence[str]) -> tuple[str, ...]:
     for k in keys:
         if k in allowed:
             continue
-        close = difflib.get_close_matches(k, allowed, n=4, cutoff=0.5)
+        close = suggest(k, allowed, n=4, cutoff=0.5)
         hint = f"; close matches: {', '.join(close)}" if close else ""
         if k in schema.FIELDS_BY_KEY:
             why = "is not a differentiable number (a choice, integer, text or numerics setting)"
