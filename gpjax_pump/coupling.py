@@ -12,7 +12,9 @@ iterated until the largest change is below ``numerics.coupling_tol_um``, togethe
 periodic orbit of the chamber pressures: each iteration integrates one pitch at the current
 (orbit state, eccentricities) and takes a Newton step of the orbit and an Anderson step of the
 eccentricities from it (:func:`_iterate`), so the whole coupled solve costs about as many
-pitches as the bearings' fixed point needs iterations (five to ten).
+pitches as the bearings' fixed point needs iterations (five to ten). Near free flow, where the
+almost unloaded bearings make the loop's gain large, the eccentricities take Newton steps on
+the joint system instead, globalised by pseudo-transient continuation.
 
 Gradients do not unroll the iterations: at the fixed point, de = (I - dG/de)^-1 dG/dtheta dtheta
 and the orbit's ds = (S - M)^-1 dP (a custom JVP, :func:`_coupled_jvp`); the 4 x 4 Jacobian and
@@ -57,6 +59,19 @@ class CouplingOptions(eqx.Module):
     # first eccentricity step moves the orbit by ~10 bar whatever the orbit's state, so more
     # (the periodic solve's three bring the guess's mismatch to ~0.03 bar) would be wasted.
     warmup: int = eqx.field(static=True, default=1)
+    # When Anderson mixing hands over to the joint Newton (see :func:`_iterate`): a loop gain
+    # |dG| / |de| above ``gain_limit`` along a step, or ``anderson_iter`` iterations.
+    gain_limit: float = eqx.field(static=True, default=2.0)
+    anderson_iter: int = eqx.field(static=True, default=10)
+    # The joint Newton's first pseudo time step (in bearing settling times, so 1 is a damped
+    # step halfway to Newton's) and its longest eccentricity step, a fraction of the radial
+    # clearance (0.2 of 35 um: the loop gain near free flow changes several-fold over ~5 um).
+    h0: float = eqx.field(static=True, default=1.0)
+    step_max: float = eqx.field(static=True, default=0.2)
+    # The probes' displacement for dG/de, a fraction of the radial clearance (35 nm on the
+    # reference pumps: small against the micrometres over which the gain changes, large
+    # against the orbit's noise, which the shared orbit state cancels in the differences).
+    probe: float = eqx.field(static=True, default=1e-3)
 
 
 def coupling_options_from(numerics) -> CouplingOptions:
@@ -147,6 +162,12 @@ def _results(pump, geo, hyd, op, mm, sol, samples, hopts, mopts):
     return hres, balance(pump, geo, hyd, op, hres.pitch_pressures, mm, hres.flow, mopts)
 
 
+def _clip_to_clearance(ecc, c_max):
+    """Each journal centre pulled back inside ``c_max`` of its bushing centre, (2, 2)."""
+    r = jnp.linalg.norm(ecc, axis=1, keepdims=True)
+    return ecc * jnp.minimum(1.0, c_max / jnp.maximum(r, 1e-30))
+
+
 def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     """The orbit and the eccentricities iterated together, from ``ecc0``.
 
@@ -154,12 +175,27 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     each iteration integrates one pitch at the current (orbit state s, eccentricities e), with
     its monodromy and samples: the monodromy gives the Newton step of the orbit, the samples
     carried along that step (by their own sensitivities) the forces on the corrected orbit and
-    so the bearings' answer G(e), and Anderson mixing the next eccentricities. The orbit's
-    error after a Newton step is quadratic, so G is nearly exact while the orbit converges,
-    and the loop takes about as many pitches as the bearings' fixed point needs iterations
-    (five to ten on the reference pumps), instead of a periodic solve (two or three pitches)
+    so the bearings' answer G(e). The orbit's error after a Newton step is quadratic, so G is
+    nearly exact while the orbit converges, and the loop takes about as many pitches as the
+    bearings' fixed point needs iterations, instead of a periodic solve (two or three pitches)
     for each; ``benchmarks/steady_state.py`` (B1) and ``benchmarks/sweep.py`` (B2) report the
     iterations and the time.
+
+    The eccentricities move in one of two ways. Where the loaded bearings make G a
+    contraction (its Jacobian's spectral radius about a quarter on the reference pumps),
+    Anderson mixing of the last iterates converges in five to ten pitches. Near free flow
+    (0 bar delivery) the bearings are almost unloaded and the trapped volume's peak pressure
+    (hundreds of bar on cold oil) hangs on the centre distance, so one mode of G has a gain of
+    -2 to -12 that also changes several-fold within a few micrometres, and another may sit
+    near +1; Anderson's secants then extrapolate across that nonlinearity into centre
+    distances where the orbit is tens of bar off, and the loop wanders. So when a step shows a
+    loop gain above ``copts.gain_limit``, or after ``copts.anderson_iter`` iterations, the
+    loop turns to Newton on the joint (orbit, eccentricity) system, globalised as a
+    pseudo-transient continuation (:func:`_continuation_step`). Its dG/de and the orbit's
+    response come from four probe pitches at eccentricities displaced by ``copts.probe`` of
+    the clearance, differences of the same evaluation as every other iteration's: one traced
+    pitch in the loop keeps the compilation as it was, and the contracting points never pay
+    the probes. ``iterations`` counts the evaluations at the iterates, not the probes.
 
     It stops when the pitch mismatch is below the hydraulic tolerance and the eccentricity
     change below the coupling tolerance at the same evaluation, whose results are the answer.
@@ -171,7 +207,9 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
     hyd0 = hydraulics(pump, geo, micromotion(pump, ecc0))
     w = hyd0.oil.vapour_floor
     s_first = st.relax(hyd0, op, hopts, st.initial_guess(hyd0, op), copts.warmup)
-    c_max = 0.999 * pump.bearings.radial_clearance
+    clearance = pump.bearings.radial_clearance
+    c_max = 0.999 * clearance
+    delta = copts.probe * clearance
 
     def evaluate(ecc, s, k):
         mm = micromotion(pump, ecc)
@@ -204,80 +242,175 @@ def _iterate(pump, geo, op, ecc0, hopts, mopts, copts, memory=3):
 
     shapes = jax.eval_shape(lambda: evaluate(ecc0, s_first, 0)[1:3])
     empty = jax.tree_util.tree_map(lambda x: jnp.zeros(x.shape, x.dtype), shapes)
+    n = s_first.shape[0]
 
     def cond(c):
-        k, _, _, change, res, code, _, _, _, _, _, _, _, _, _ = c
-        going = (change > copts.tol) | (res > hopts.tol_bar)
-        return (k == 0) | ((k < copts.max_iter) & going & (code != st.NONFINITE))
+        going = (c["change"] > copts.tol) | (c["res"] > hopts.tol_bar)
+        return (c["k"] == 0) | (
+            (c["probe"] > 0) | ((c["k"] < copts.max_iter) & going & (c["code"] != st.NONFINITE))
+        )
 
-    def body(c):
-        k, ecc, s, _, _, _, g_hist, f_hist, n_g, s_good, ds_good, lam, _, _, _ = c
-        g, sol, ys, ds = evaluate(ecc, s, k)
-        f = (g - ecc).reshape(4)
+    def at_iterate(c, g, sol, ys, ds):
+        """An evaluation at the iterate (ecc, s): Anderson's step, or the joint Newton's
+        start (its probes follow), or, once the eccentricities have settled, the orbit's
+        Newton step alone."""
+        f = (g - c["ecc"]).reshape(4)
         finite = (sol.result != st.NONFINITE) & jnp.all(jnp.isfinite(g))
         change = jnp.where(finite, jnp.max(jnp.abs(f)), jnp.inf)
         done = finite & (change <= copts.tol) & (sol.residual <= hopts.tol_bar)
-        nxt, g_new, f_new = _anderson(g_hist, f_hist, n_g, g.reshape(4), f, memory)
-        # An extrapolated journal centre stays inside its clearance.
-        nxt = nxt.reshape(2, 2)
-        r = jnp.linalg.norm(nxt, axis=1, keepdims=True)
-        nxt = nxt * jnp.minimum(1.0, c_max / jnp.maximum(r, 1e-30))
         # A Newton step whose pitch fails (non-finite) is retried shorter from the last good
         # state, the eccentricities held; after a few retries (or at the first pitch) the
         # solve gives up and says so.
-        lam_new = jnp.where(finite, 1.0, lam / 4.0)
-        give_up = ~finite & ((k == 0) | (lam_new < 0.02))
+        lam = jnp.where(finite, 1.0, c["lam"] / 4.0)
+        give_up = ~finite & ((c["k"] == 0) | (lam < 0.02))
         code = jnp.where(give_up, st.NONFINITE, jnp.where(finite, sol.result, st.MAX_ITERATIONS))
-        g_hist = jnp.where(finite, g_new, g_hist)
-        f_hist = jnp.where(finite, f_new, f_hist)
+
+        # The loop's gain along the last step, |dG| / |de|, from the previous pair in the
+        # history: above the limit, G is far from a contraction and Anderson's secants cannot
+        # be trusted across a step.
+        e_prev = c["g_hist"][-1] - c["f_hist"][-1]
+        d_e = jnp.linalg.norm(c["ecc"].reshape(4) - e_prev)
+        d_g = jnp.linalg.norm(g.reshape(4) - c["g_hist"][-1])
+        steep = (c["n_g"] >= 1) & (d_e > copts.tol) & (d_g > copts.gain_limit * d_e)
+        slow = c["k"] + 1 >= copts.anderson_iter
+        newton = c["newton"] | (finite & ~done & (change > copts.tol) & (steep | slow))
+        probe = finite & newton & (change > copts.tol)
+
+        nxt, g_new, f_new = _anderson(c["g_hist"], c["f_hist"], c["n_g"], g.reshape(4), f, memory)
+        # An extrapolated journal centre stays inside its clearance.
+        nxt = _clip_to_clearance(nxt.reshape(2, 2), c_max)
         # Done: stay at the evaluated point, whose results are the answer. Once the
         # eccentricities have settled they stay, and the orbit's Newton finishes alone (moving
-        # them by less than the tolerance would only perturb it again).
-        ecc_new = jnp.where(done | (change <= copts.tol) | ~finite, ecc, nxt)
-        retry = st.clip_state(s_good + lam_new * ds_good, op)
-        s_new = jnp.where(done, s, jnp.where(finite, st.clip_state(s + ds, op), retry))
-        return (
-            k + 1,
-            ecc_new,
-            s_new,
-            change,
-            jnp.where(finite, sol.residual, jnp.inf),
-            code,
-            g_hist,
-            f_hist,
-            n_g + finite.astype(n_g.dtype),
-            jnp.where(finite, s, s_good),
-            jnp.where(finite, ds, ds_good),
-            lam_new,
-            ecc,
-            sol,
-            ys,
+        # them by less than the tolerance would only perturb it again). Probing holds both.
+        hold = done | (change <= copts.tol) | ~finite | newton
+        ecc_new = jnp.where(hold, c["ecc"], nxt)
+        retry = st.clip_state(c["s_good"] + lam * c["ds_good"], op)
+        moved = st.clip_state(c["s"] + ds, op)
+        s_new = jnp.where(done | probe, c["s"], jnp.where(finite, moved, retry))
+        return c | {
+            "k": c["k"] + 1,
+            "ecc": ecc_new,
+            "s": s_new,
+            "change": change,
+            "res": jnp.where(finite, sol.residual, jnp.inf),
+            "code": code,
+            "g_hist": jnp.where(finite, g_new, c["g_hist"]),
+            "f_hist": jnp.where(finite, f_new, c["f_hist"]),
+            "n_g": c["n_g"] + finite.astype(c["n_g"].dtype),
+            "s_good": jnp.where(finite, c["s"], c["s_good"]),
+            "ds_good": jnp.where(finite, ds, c["ds_good"]),
+            "lam": lam,
+            "newton": newton,
+            "probe": jnp.where(probe, 1, 0),
+            "g0": g.reshape(4),
+            "ds0": ds,
+            "ecc_eval": c["ecc"],
+            "sol": sol,
+            "ys": ys,
+        }
+
+    def at_probe(c, g, ds):
+        """A probe at ecc + delta u_j (s held): column j of dG/de and of the orbit's
+        response; after the fourth, the continuation step."""
+        j = c["probe"] - 1
+        ok = jnp.all(jnp.isfinite(g)) & jnp.all(jnp.isfinite(ds))
+        col = jnp.where(ok, (g.reshape(4) - c["g0"]) / delta, 0.0)
+        d_col = jnp.where(ok, (ds - c["ds0"]) / delta, 0.0)
+        J = c["J"].at[:, j].set(col)
+        D = c["D"].at[:, j].set(d_col)
+        last = c["probe"] == 4
+        f = c["g0"] - c["ecc"].reshape(4)
+        cap = copts.step_max * clearance
+        de, h = _continuation_step(J, f, c["h"], c["f_prev"], cap, copts)
+        ecc_step = _clip_to_clearance(c["ecc"] + de.reshape(2, 2), c_max)
+        # The orbit's Newton step follows the eccentricities' (ds = (S - M)^-1 (R + dP/de de)),
+        # so the orbit stays closed to first order while the journals move.
+        s_step = c["ds0"] + D @ (ecc_step - c["ecc"]).reshape(4)
+        s_step = jnp.clip(s_step, -st.NEWTON_STEP_LIMIT, st.NEWTON_STEP_LIMIT)
+        return c | {
+            "J": J,
+            "D": D,
+            "probe": jnp.where(last, 0, c["probe"] + 1),
+            "ecc": jnp.where(last, ecc_step, c["ecc"]),
+            "s": jnp.where(last, st.clip_state(c["s"] + s_step, op), c["s"]),
+            "h": jnp.where(last, h, c["h"]),
+            "f_prev": jnp.where(last, jnp.max(jnp.abs(f)), c["f_prev"]),
+        }
+
+    def body(c):
+        probing = c["probe"] > 0
+        u = jax.nn.one_hot(c["probe"] - 1, 4, dtype=c["ecc"].dtype) * probing
+        g, sol, ys, ds = evaluate(c["ecc"] + delta * u.reshape(2, 2), c["s"], c["k"])
+        return jax.tree_util.tree_map(
+            lambda a, b: jnp.where(probing, a, b),
+            at_probe(c, g, ds),
+            at_iterate(c, g, sol, ys, ds),
         )
 
     hist = jnp.zeros((memory + 1, 4))
-    init = (
-        jnp.asarray(0),
-        ecc0,
-        s_first,
-        jnp.asarray(jnp.inf),
-        jnp.asarray(jnp.inf),
-        jnp.asarray(st.CONVERGED),
-        hist,
-        hist,
-        jnp.asarray(0),
-        s_first,
-        jnp.zeros_like(s_first),
-        jnp.asarray(1.0),
-        ecc0,
-        *empty,
-    )
+    init = {
+        "k": jnp.asarray(0),
+        "ecc": ecc0,
+        "s": s_first,
+        "change": jnp.asarray(jnp.inf),
+        "res": jnp.asarray(jnp.inf),
+        "code": jnp.asarray(st.CONVERGED),
+        "g_hist": hist,
+        "f_hist": hist,
+        "n_g": jnp.asarray(0),
+        "s_good": s_first,
+        "ds_good": jnp.zeros_like(s_first),
+        "lam": jnp.asarray(1.0),
+        "newton": jnp.asarray(False),
+        "probe": jnp.asarray(0),
+        "J": jnp.zeros((4, 4)),
+        "D": jnp.zeros((n, 4)),
+        "g0": jnp.zeros(4),
+        "ds0": jnp.zeros_like(s_first),
+        "h": jnp.asarray(copts.h0),
+        "f_prev": jnp.asarray(jnp.inf),
+        "ecc_eval": ecc0,
+        "sol": empty[0],
+        "ys": empty[1],
+    }
     out = jax.lax.while_loop(cond, body, init)
-    k, ecc, change, code = out[0], out[1], out[3], out[5]
-    ecc_eval, sol, ys = out[-3:]
-    mm = micromotion(pump, ecc_eval)
+    k, ecc, change, code = out["k"], out["ecc"], out["change"], out["code"]
+    mm = micromotion(pump, out["ecc_eval"])
     hyd = hydraulics(pump, geo, mm)
-    hres, mech = _results(pump, geo, hyd, op, mm, sol, st.from_log(ys, w), hopts, mopts)
+    hres, mech = _results(
+        pump, geo, hyd, op, mm, out["sol"], st.from_log(out["ys"], w), hopts, mopts
+    )
     return ecc, hres, mech, (k, change, code)
+
+
+def _continuation_step(J, f, h, f_prev, cap, copts):
+    """One pseudo-transient continuation step of the eccentricities: (de (4,), h).
+
+    (I / h + I - J) de = G(e) - e: with a short pseudo time step h it follows the bearings'
+    own settling (de ~ h f, which approaches the fixed point whatever the gain, as long as the
+    gain's real part is below 1), and h grows as the residual falls (switched evolution
+    relaxation, at most doubling), so the last steps are Newton's. A step longer than ``cap``
+    is shortened: the gain changes several-fold over a few micrometres of centre distance.
+    """
+    fn = jnp.max(jnp.abs(f))
+    h = jnp.where(
+        jnp.isfinite(f_prev),
+        jnp.minimum(h * jnp.minimum(2.0, f_prev / jnp.maximum(fn, 1e-300)), 1e12),
+        copts.h0,
+    )
+    # Where a mode of G has a gain above 1 (the free-flow points' almost unloaded bearings),
+    # a pseudo time step past 1 / (gain - 1) reverses that mode's step, and the iteration
+    # runs away from the settling it is meant to follow: h is halved until I + h (I - J)
+    # keeps the positive determinant it has as h -> 0.
+    eye = jnp.eye(4)
+    h = jax.lax.fori_loop(
+        0,
+        30,
+        lambda _, hh: jnp.where(jnp.linalg.det(eye + hh * (eye - J)) > 0, hh, 0.5 * hh),
+        h,
+    )
+    de = jnp.linalg.solve(eye / h + eye - J, f)
+    return de * jnp.minimum(1.0, cap / jnp.maximum(jnp.max(jnp.abs(de)), 1e-300)), h
 
 
 @eqx.filter_custom_jvp

@@ -324,6 +324,21 @@ def test_zero_pressure_difference_has_no_efficiency(model):
     assert 0.0 < v["volumetric_efficiency"] < 1.01
 
 
+@pytest.mark.parametrize("point", [(300.0, 0.0, 20.0), (3000.0, 0.0, 20.0)])
+def test_free_flow_on_cold_oil_converges_to_a_fixed_point(model, point):
+    """At 0 bar the bearings are almost unloaded and the eccentricity loop's gain reaches -10
+    (Anderson mixing alone wandered for 30 iterations here). The answer must be a fixed point:
+    the bearings' offsets under the converged orbit's own mean forces are the eccentricities
+    it was solved at, and the orbit is closed."""
+    res = sim.solve(model, sim.operating_point(*point[:2], 0.0, point[2]))
+    assert int(res.result) == 0, point
+    np.testing.assert_allclose(
+        np.asarray(res.eccentricity), np.asarray(res.mechanics.bearing_offset), atol=5e-8
+    )
+    assert float(res.hydraulic.solution.residual) <= model.options.tol_bar
+    assert int(res.coupling_iterations) <= model.coupling_options.max_iter
+
+
 def test_a_converged_but_unphysical_state_is_not_called_converged(model, results):
     r = results[3]
     op = sim.operating_point(2000.0, 150.0, 0.0, 40.0)
