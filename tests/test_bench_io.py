@@ -162,9 +162,17 @@ BAD_PERFORMANCE = {
         plain(["1500,0,100,30,12.0,15.5", "# late remark", "1500,0,200,30,11.6,29.0"]),
         3, None, ["only before the header"],
     ),
-    "semicolon_separator": (
-        "speed_rpm;p_suction_bar;p_delivery_bar;T_oil_degC;flow_lpm\n1500;0;100;30;12,0\n",
-        1, None, ["';'", "comma-separated"],
+    "tab_separator": (
+        "speed_rpm\tp_suction_bar\tp_delivery_bar\tT_oil_degC\tflow_lpm\n1500\t0\t100\t30\t12.0\n",
+        1, None, ["tab", "comma-separated"],
+    ),
+    "decimal_comma_with_thousands_dot": (
+        "speed_rpm;p_suction_bar;p_delivery_bar;T_oil_degC;flow_lpm\n1.500;0;100;30;12,0\n",
+        2, "speed_rpm", ["'1.500'", "thousands", "';'-separated"],
+    ),
+    "decimal_comma_mixed": (
+        "speed_rpm;p_suction_bar;p_delivery_bar;T_oil_degC;flow_lpm\n1500;0;100;30;1.012,5\n",
+        2, "flow_lpm", ["mixes '.' and ','"],
     ),
     "unbalanced_quote": (
         plain(['1500,0,100,30,12.0,"15.5']),
@@ -374,6 +382,43 @@ def test_any_column_order_crlf_bom_blank_lines_and_free_comments(tmp_path):
     assert d.comments == ("free remark without a key",)
     np.testing.assert_allclose(d.T_delivery, [304.15, 306.15])
     assert list(d.rows) == [2, 4]  # the blank line is a spreadsheet row too
+
+
+def test_a_decimal_comma_export_reads_as_the_comma_file_does(tmp_path):
+    """A spreadsheet in a decimal-comma locale exports ';'-separated cells with ',' decimals
+    (and often CRLF and a byte-order mark): the same numbers, and a note saying how it was read."""
+    euro = "\ufeff# operator: A. N. Other\r\n" + "\r\n".join(
+        [HEADER.replace(",", ";")] + [r.replace(",", ";").replace(".", ",") for r in rows_ok()]
+    )
+    d = load_performance_csv(write(tmp_path, euro, "euro.csv"))
+    ref = load_performance_csv(write(tmp_path, plain(rows_ok())))
+    for name in ("speed", "p_suction", "p_delivery", "T_oil", "flow", "torque", "flow_std"):
+        np.testing.assert_array_equal(getattr(d, name), getattr(ref, name))
+    assert list(d.rows) == list(ref.rows) and d.metadata["operator"] == "A. N. Other"
+    assert any("decimal-comma" in n for n in d.notes) and ref.notes == ()
+    text = OP_HEADER + ripple_body(100).replace(",", ";").replace(".", ",")
+    r = load_ripple_csv(write(tmp_path, text, "euro_ripple.csv"))
+    r_ref = load_ripple_csv(write(tmp_path, OP_HEADER + ripple_body(100), "ripple.csv"))
+    np.testing.assert_array_equal(r.p_delivery, r_ref.p_delivery)
+    np.testing.assert_array_equal(r.time, r_ref.time)
+    assert any("decimal-comma" in n for n in r.notes)
+
+
+def test_columns_a_bench_adds_are_ignored_with_a_note_but_misspelt_ones_are_errors(tmp_path):
+    header = "timestamp," + HEADER + ",operator,channel_7_V"
+    rows = [f"2026-12-0{k + 1} 10:00,{r},A. N. Other,{0.5 * k}" for k, r in enumerate(rows_ok())]
+    d = load_performance_csv(write(tmp_path, plain(rows, header)))
+    ref = load_performance_csv(write(tmp_path, plain(rows_ok()), "ref.csv"))
+    assert d.columns == ref.columns
+    np.testing.assert_array_equal(d.torque, ref.torque)
+    (note,) = d.notes
+    assert "ignored 3 column(s)" in note and "'timestamp'" in note and "'channel_7_V'" in note
+    assert "timestamp" not in d.to_file_units()
+    for wrong, meant in (("torqe_Nm", "torque_Nm"), ("speed_rps", "speed_rpm")):
+        text = plain(rows_ok(), HEADER.replace(meant, wrong))
+        with pytest.raises(BenchFileError) as e:
+            load_performance_csv(write(tmp_path, text, "wrong.csv"))
+        assert wrong in str(e.value) and meant in str(e.value)
 
 
 def test_defaults_table_matches_thesis_table_16():

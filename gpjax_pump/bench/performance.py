@@ -47,7 +47,8 @@ class PerformanceData:
 
     ``rows``/``lines`` give each point's spreadsheet row (header = 1) and physical file line, so
     later messages can point back into the file. ``metadata`` holds the ``# key: value`` comment
-    lines (values as text), ``comments`` the other comment lines.
+    lines (values as text), ``comments`` the other comment lines, ``notes`` what the reader
+    accepted leniently (a decimal-comma export, columns it ignored), for reports to repeat.
     """
 
     path: Path | None
@@ -73,6 +74,7 @@ class PerformanceData:
     uncertainty_defaults_used: tuple[str, ...]
     sensor_error_k: float
     _file_columns: Mapping[str, np.ndarray] = dataclasses.field(repr=False)
+    notes: tuple[str, ...] = ()
 
     def n_points(self) -> int:
         return int(self.speed.shape[0])
@@ -260,6 +262,7 @@ def parse_performance_csv(text: str, path: str | os.PathLike | None = None) -> P
         uncertainty_defaults_used=tuple(used),
         sensor_error_k=k,
         _file_columns=MappingProxyType(file_cols),
+        notes=tuple(table.notes),
     )
 
 

@@ -71,7 +71,8 @@ class RippleData:
     (instantaneous), ``sample_rate_hz`` = 1 / median interval. Operating point: ``speed`` rad/s,
     ``p_suction`` Pa, ``p_delivery_mean`` Pa (the mean-pressure sensor), ``T_oil`` K, ``sample``
     label or ``None``; ``sensor`` is the sidecar's free-form ``[sensor]`` table.
-    ``operating_point_source`` is ``"sidecar"``, ``"header"`` or ``"both"``.
+    ``operating_point_source`` is ``"sidecar"``, ``"header"`` or ``"both"``; ``notes`` what the
+    reader accepted leniently (a decimal-comma export, columns it ignored).
     """
 
     path: Path | None
@@ -90,6 +91,7 @@ class RippleData:
     operating_point_source: str
     first_row: int
     first_line: int
+    notes: tuple[str, ...] = ()
 
     def n_samples(self) -> int:
         return int(self.time.shape[0])
@@ -224,6 +226,7 @@ def parse_ripple_csv(
         operating_point_source=op_source,
         first_row=table.rows[0],
         first_line=table.lines[0],
+        notes=tuple(table.notes),
     )
 
 

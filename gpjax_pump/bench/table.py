@@ -1,11 +1,20 @@
 """The generic reader of the bench CSV files: text, metadata lines, header, cells, numbers.
 
-A bench CSV is UTF-8 text (a byte-order mark allowed): optional ``# key: value`` metadata lines
-and free ``#`` comments before the header, the header naming the columns, then one row per
-line, comma-separated, quoted cells allowed but not across lines. :func:`parse_table` splits the
-text and reports every structural problem with its row (header = row 1) and physical line;
-:func:`numeric_column` reads a column as finite numbers in its range. What the columns mean is
-the formats' business (:mod:`.performance`, :mod:`.ripple`).
+A bench CSV is UTF-8 text (a byte-order mark allowed, any line ending): optional
+``# key: value`` metadata lines and free ``#`` comments before the header, the header naming the
+columns, then one row per line, comma-separated, quoted cells allowed but not across lines.
+:func:`parse_table` splits the text and reports every structural problem with its row (header =
+row 1) and physical line; :func:`numeric_column` reads a column as finite numbers in its range.
+What the columns mean is the formats' business (:mod:`.performance`, :mod:`.ripple`).
+
+Two habits of bench software are read rather than refused, each said in the table's ``notes``:
+
+* a header split by ``;`` and not by ``,`` marks the spreadsheet export of a decimal-comma locale:
+  cells are split at ``;`` and ``,`` is their decimal point (a cell that mixes ``.`` and ``,``, or
+  whose ``.`` could be a thousands separator, is refused as ambiguous);
+* a column whose name resembles no bench column (a time stamp, an operator, a channel the model
+  does not use) is ignored. A name close to a bench column's (``torqe_Nm``, ``speed_rps``) is
+  still an error, since it is most likely that column misspelt or in the wrong unit.
 """
 
 from __future__ import annotations
@@ -62,11 +71,11 @@ def read_text(path: Path) -> str:
         ) from e
 
 
-def split_cells(line: str) -> list[str]:
+def split_cells(line: str, sep: str = ",") -> list[str]:
     """Cells of one physical line (quoted cells allowed, but not across lines); stripped."""
     if '"' not in line:
-        return [c.strip() for c in line.split(",")]
-    return [c.strip() for c in next(csv.reader([line], strict=True))]
+        return [c.strip() for c in line.split(sep)]
+    return [c.strip() for c in next(csv.reader([line], strict=True, delimiter=sep))]
 
 
 @dataclasses.dataclass
@@ -82,6 +91,9 @@ class Table:
     meta_lines: dict[str, int]
     comments: list[str]
     suggested: set[str]
+    separator: str = ","  # ";": a decimal-comma export, whose cells use ',' as decimal point
+    ignored: list[str] = dataclasses.field(default_factory=list)  # unknown columns, dropped
+    notes: list[str] = dataclasses.field(default_factory=list)  # what was read leniently, why
 
 
 def parse_table(
@@ -130,16 +142,25 @@ def parse_table(
         return None
 
     hline = h + 1
+    notes: list[str] = []
+    sep = ","
     try:
         header = split_cells(lines[h])
+        if len(header) == 1 and ";" in header[0]:
+            sep = ";"
+            header = split_cells(lines[h], sep)
+            notes.append(
+                "the header is split by ';': read as a decimal-comma export (cells split at ';', "
+                "',' read as the decimal point)"
+            )
     except csv.Error as e:
         probs.add(f"cannot split the header into cells ({e})", row=1, line=hline)
         return None
-    if len(header) == 1 and (";" in header[0] or "\t" in header[0]):
-        sep = "';'" if ";" in header[0] else "a tab"
+    if len(header) == 1 and "\t" in header[0]:
         probs.add(
-            f"the header has a single column: the file seems to use {sep} as separator; "
-            "bench files are comma-separated (use '.' as decimal point)",
+            "the header has a single column: the file seems to use a tab as separator; "
+            "bench files are comma-separated (use '.' as decimal point), or ';'-separated with "
+            "decimal commas",
             row=1,
             line=hline,
         )
@@ -164,6 +185,7 @@ def parse_table(
 
     seen: dict[str, int] = {}
     suggested: set[str] = set()  # columns an unknown-column message already points to
+    ignored: list[int] = []
     broken = False
     for j, name in enumerate(header):
         if not name:
@@ -187,24 +209,50 @@ def parse_table(
             seen[name] = j
             if name not in specs:
                 reason, meant = unknown_name(name, list(specs.values()))
-                probs.add(reason, row=1, column=name, line=hline)
-                if meant is not None:
+                if meant is None:
+                    ignored.append(j)
+                else:
+                    probs.add(reason, row=1, column=name, line=hline)
                     suggested.add(meant)
 
-    plain = _plain_rows(lines, h, header)
-    columns, rows, rlines = plain if plain is not None else _read_rows(lines, h, header, probs)
+    plain = _plain_rows(lines, h, header, sep)
+    if plain is None:
+        plain = _read_rows(lines, h, header, probs, sep)
+    columns, rows, rlines = plain
     if broken:
         return None
+    if ignored:
+        names = [header[j] for j in ignored]
+        notes.append(
+            f"ignored {len(names)} column(s) that are not bench columns: "
+            + ", ".join(repr(n) for n in names)
+        )
+        header = [c for j, c in enumerate(header) if j not in ignored]
+        columns = [c for j, c in enumerate(columns) if j not in ignored]
     if not rows and not any(p.row is not None and p.row > 1 for p in probs.items):
         probs.add(
             "the file has a header but no data rows; add at least one row below the header",
             row=1,
             line=hline,
         )
-    return Table(header, hline, columns, rows, rlines, metadata, meta_lines, comments, suggested)
+    dropped = [n for n in seen if n not in header]
+    return Table(
+        header,
+        hline,
+        columns,
+        rows,
+        rlines,
+        metadata,
+        meta_lines,
+        comments,
+        suggested,
+        separator=sep,
+        ignored=dropped,
+        notes=notes,
+    )
 
 
-def _read_rows(lines: list[str], h: int, header: list[str], probs: Problems):
+def _read_rows(lines: list[str], h: int, header: list[str], probs: Problems, sep: str = ","):
     """The data rows after header line ``h``, one by one, each problem of a row to ``probs``:
     ``(columns, rows, lines)`` of the rows that are fit to read."""
     cells: list[list[str]] = []
@@ -226,7 +274,7 @@ def _read_rows(lines: list[str], h: int, header: list[str], probs: Problems):
             )
             continue
         try:
-            c = split_cells(raw)
+            c = split_cells(raw, sep)
         except csv.Error as e:
             probs.add(
                 f"cannot split the row into cells ({e}); quotes must be balanced and a quoted "
@@ -268,7 +316,7 @@ def _has_space(text: str) -> bool:
     return _SPACE.search(text) is not None
 
 
-def _plain_rows(lines: list[str], h: int, header: list[str]):
+def _plain_rows(lines: list[str], h: int, header: list[str], sep: str = ","):
     """The data rows after header line ``h`` when every one is plain (no quote, no comment, one
     cell per column, no repeated header): ``(columns, rows, lines)`` as :func:`_read_rows`
     would give them, else ``None``.
@@ -284,9 +332,9 @@ def _plain_rows(lines: list[str], h: int, header: list[str]):
     keep = [k for k, raw in enumerate(body) if (raw.strip() if spaces else raw)]
     kept = [body[k] for k in keep]
     n = len(header)
-    if any(raw.count(",") != n - 1 for raw in kept):
+    if any(raw.count(sep) != n - 1 for raw in kept):
         return None
-    flat = ",".join(kept).split(",") if kept else []
+    flat = sep.join(kept).split(sep) if kept else []
     if spaces:
         flat = [c.strip() for c in flat]
     columns = [flat[j::n] for j in range(n)]
@@ -327,9 +375,36 @@ def number(cell: str) -> float | str:
     return v
 
 
+_THOUSANDS_DOT = re.compile(r"[+-]?[1-9]\d{0,2}(?:\.\d{3})+")
+
+
+def _decimal_comma(cells: list[str], table: Table, name: str, probs: Problems) -> list[str]:
+    """The cells of a decimal-comma export with '.' as decimal point; an ambiguous cell is a
+    problem and becomes empty text (not read further)."""
+    out = []
+    for k, c in enumerate(cells):
+        if "." in c and ("," in c or _THOUSANDS_DOT.fullmatch(c)):
+            what = "mixes '.' and ','" if "," in c else "has a '.' that may separate thousands"
+            probs.add(
+                f"{c!r} {what} in a ';'-separated file, where ',' is the decimal point; write the "
+                "number without a thousands separator",
+                table.rows[k],
+                name,
+                table.lines[k],
+            )
+            out.append("\x00")
+        else:
+            out.append(c.replace(",", "."))
+    return out
+
+
 def numeric_column(table: Table, j: int, spec: ColumnSpec, probs: Problems) -> np.ndarray | None:
     """Column ``j`` as floats in file units, range-checked; ``None`` if any cell is bad."""
     strs = table.columns[j]
+    if table.separator == ";":
+        strs = _decimal_comma(strs, table, spec.name, probs)
+        if "\x00" in strs:
+            return None
     try:
         vals = np.asarray(strs, dtype=np.float64)
         clean = bool(np.isfinite(vals).all())

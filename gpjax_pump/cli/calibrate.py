@@ -105,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         data = load_performance_csv(args.bench)
     except BenchFileError as e:
         raise UsageError(str(e)) from None
+    for note in data.notes:
+        info(f"note: {args.bench}: {note}")
     pump, pump_warnings = load_pump_from_args(args, echo_warnings=True)
     stem = (pump.name or Path(str(args.pump)).stem or "pump").replace("/", "_")
     if out is not None and not args.force:
@@ -165,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
         pump_file=pump_file,
         files=files,
     )
+    payload["bench_notes"] = list(data.notes)
     if out is not None:
         write_json(out / "calibration.json", payload, indent=1)
 
