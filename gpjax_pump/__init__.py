@@ -11,8 +11,13 @@ what this module lists in ``__all__``; everything else may change. In the order 
 - a map: :func:`sweep`;
 - bench data and calibration: :func:`load_performance_csv`, :func:`load_ripple_csv`,
   :func:`write_performance_csv`, :func:`calibrate`;
+- worn housings: :func:`run_in` (the thesis's run-in model, :func:`thesis_schedule`,
+  :class:`RunInStep`, :class:`RunInResult`), bore profiles (:class:`BoreProfile`,
+  :func:`read_bore_profile`, :func:`write_bore_profile`, :func:`with_bore_profile`; a pump file
+  names one with ``housing.bore_profile_file``) and CMM measurements (:func:`load_cmm`,
+  :class:`CmmMeasurement`);
 - figures (PNG, matplotlib's Agg backend): :func:`geometry_figures`, :func:`simulate_figures`,
-  :func:`sweep_figures`, :func:`calibration_figures`;
+  :func:`sweep_figures`, :func:`calibration_figures`, :func:`bore_profile_figure`;
 - compiled programs kept between processes: :func:`enable_compilation_cache`;
 - bad input raises an :class:`InputError` (:class:`PumpFileError`, :class:`BenchFileError`) that
   names the key, file, row or column.
@@ -33,6 +38,12 @@ from .bench import load_performance_csv as load_performance_csv
 from .bench import load_ripple_csv as load_ripple_csv
 from .bench import write_performance_csv as write_performance_csv
 from .bench import write_ripple_csv as write_ripple_csv
+from .bench.cmm import CmmMeasurement as CmmMeasurement
+from .bench.cmm import load_cmm as load_cmm
+from .bench.runin import RunInResult as RunInResult
+from .bench.runin import RunInStep as RunInStep
+from .bench.runin import run_in as run_in
+from .bench.runin import thesis_schedule as thesis_schedule
 from .cache import enable_compilation_cache as enable_compilation_cache
 from .calibration import CalibrationResult as CalibrationResult
 from .calibration import calibrate as calibrate
@@ -48,8 +59,13 @@ from .maps import SweepResult as SweepResult
 from .maps import sweep as sweep
 from .plots.calibrate import calibration_figures as calibration_figures
 from .plots.geometry import geometry_figures as geometry_figures
+from .plots.runin import bore_profile_figure as bore_profile_figure
 from .plots.simulate import simulate_figures as simulate_figures
 from .plots.sweep import sweep_figures as sweep_figures
+from .pump.bore import BoreProfile as BoreProfile
+from .pump.bore import ProfileFileError as ProfileFileError
+from .pump.bore import read_bore_profile as read_bore_profile
+from .pump.bore import write_bore_profile as write_bore_profile
 from .pump.errors import PumpFileError as PumpFileError
 from .pump.loader import dump_pump as dump_pump
 from .pump.loader import export_pump as export_pump
@@ -59,6 +75,7 @@ from .pump.model import Pump as Pump
 from .pump.model import build_pump as build_pump
 from .pump.model import get_value as get_value
 from .pump.model import set_si as set_si
+from .pump.model import with_bore_profile as with_bore_profile
 from .pump.validation import summarize as summarize
 from .pump.validation import validate as validate
 from .solver import Model as Model
@@ -73,7 +90,9 @@ from .solver import to_engineering as to_engineering
 
 __all__ = [
     "BenchFileError",
+    "BoreProfile",
     "CalibrationResult",
+    "CmmMeasurement",
     "Geometry",
     "InputError",
     "JournalBearing",
@@ -81,11 +100,15 @@ __all__ = [
     "Oil",
     "OperatingPoint",
     "PerformanceData",
+    "ProfileFileError",
     "Pump",
     "PumpFileError",
     "PumpResult",
     "RippleData",
+    "RunInResult",
+    "RunInStep",
     "SweepResult",
+    "bore_profile_figure",
     "build_geometry",
     "build_model",
     "build_pump",
@@ -99,12 +122,15 @@ __all__ = [
     "get_value",
     "iso_vg46",
     "list_pumps",
+    "load_cmm",
     "load_performance_csv",
     "load_pump",
     "load_ripple_csv",
     "oil_from_spec",
     "operating_point",
     "physics_warnings",
+    "read_bore_profile",
+    "run_in",
     "set_si",
     "simulate",
     "simulate_figures",
@@ -113,8 +139,11 @@ __all__ = [
     "summarize",
     "sweep",
     "sweep_figures",
+    "thesis_schedule",
     "to_engineering",
     "validate",
+    "with_bore_profile",
+    "write_bore_profile",
     "write_performance_csv",
     "write_ripple_csv",
 ]

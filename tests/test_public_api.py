@@ -22,6 +22,9 @@ REQUIRED = (
     "load_ripple_csv",
     "iso_vg46",
     "enable_compilation_cache",
+    "read_bore_profile",
+    "run_in",
+    "load_cmm",
 )
 
 

@@ -18,7 +18,10 @@ test bench are in :mod:`.columns`; the generic CSV reading in :mod:`.table`; the
 (:func:`write_performance_csv`, :func:`write_ripple_csv`), which validate what they write before
 writing it atomically, in :mod:`.writers`.
 
-Plain numpy; no JAX here.
+Two more things happen to a pump on the bench before it is measured: it is run in
+(:mod:`.runin`, the thesis's run-in model, which solves the pump model and so uses JAX), and
+its housing is measured on a CMM (:mod:`.cmm`, point clouds to bore profiles). The rest is
+plain numpy.
 """
 
 from .columns import (

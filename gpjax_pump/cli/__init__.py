@@ -61,6 +61,7 @@ COMMANDS: tuple[str, ...] = (
     "geometry",
     "simulate",
     "sweep",
+    "runin",
     "bench",
     "calibrate",
 )

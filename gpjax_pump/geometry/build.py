@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 
 from ..pump import involute
-from ..pump.model import Pump
+from ..pump.model import Pump, with_bore_profile
 from . import chambers, gaps, kinematics
 from .tables import GeometryTables, build_tables
 
@@ -61,7 +61,9 @@ def build_geometry(pump: Pump) -> Geometry:
     """Profile, tables, bores and gap factors of a pump (its time, dominated by the mesh
     tables, is measured by ``benchmarks/geometry.py``)."""
     setup = chambers.mesh_setup(pump)
-    tables = build_tables(pump, setup)
+    # The mesh tables do not see the bore: built from the pump without its profile, pumps that
+    # differ only in their bore (any table length) share one compiled build.
+    tables = build_tables(with_bore_profile(pump, None, pump.housing.bore_profile_file), setup)
     profile = setup.profile
     lateral = gaps.lateral_factors(setup.ccw.points, profile.fillet_start_left)
     drain = gaps.drain_factor(

@@ -3,8 +3,9 @@
 The tip gaps depend on where each gear sits in its housing bore (bushing gap plus bearing
 eccentricity), which changes with the operating point, so they are evaluated on the fly from
 the tip lands' angles rather than tabulated. The housing is an object with a ``radius(angle)``
-about its bore centre, so a worn profile (a union of arcs cut by the displaced gears during
-running-in) can replace the circular bore without touching the rest.
+about its bore centre: a :class:`CircularBore`, or a :class:`ProfileBore` through a radius
+table (a worn profile, the union of arcs the displaced gears cut during running-in, or a
+measured one), which replaces the circle without touching the rest.
 
 Conventions: angles about a gear's centre in the aligned pair frame (gear 1 below, delivery on
 +x); a gear's *offset* is the vector from its bore centre to the gear centre (the thesis's
@@ -35,9 +36,103 @@ class CircularBore(eqx.Module):
         return self.radius_ + 0.0 * angle
 
 
-def bores(pump, r_a):
-    """The two bores (gear 1 below, gear 2 above) of a pump, mirror images about the bisector."""
+class ProfileBore(eqx.Module):
+    """A tabulated housing bore: radius against theta, a natural cubic spline through the table.
+
+    ``theta`` (K,) are the table's angles from the start of the housing profile on the suction
+    side, in the gear's sense of rotation; ``values`` (K,) the radii there and ``curvature``
+    (K,) the spline's second derivatives (:func:`spline_curvature`). The angle about the bore
+    centre of theta is ``start + sense * theta``: for gear 1 (counter-clockwise, ``sense`` +1)
+    ``start`` is the wall start, for gear 2 (clockwise, -1) its wall end. Beyond the table the
+    radius holds its end value (only the smoothing of the wall ends reaches there).
+
+    The spline is C2, so the tip gaps the implicit solvers integrate stay smooth in the
+    micromotion; a constant table gives the constant exactly (up to rounding), so a profile of
+    a circle reproduces the circular bore.
+    """
+
+    theta: Array
+    values: Array
+    curvature: Array
+    start: Array
+    wall_start: Array
+    wall_end: Array
+    sense: int = eqx.field(static=True)
+
+    def local(self, angle):
+        """theta of an angle about the bore centre (any whole turn of it)."""
+        mid = 0.5 * (self.wall_start + self.wall_end)
+        return self.sense * (_wrap_near(angle, mid) - self.start)
+
+    def angle(self, theta):
+        """The angle about the bore centre of ``theta``."""
+        return self.start + self.sense * theta
+
+    def radius(self, angle):
+        t = jnp.clip(self.local(angle), self.theta[0], self.theta[-1])
+        k = jnp.clip(jnp.searchsorted(self.theta, t, side="right") - 1, 0, self.theta.size - 2)
+        t0, t1 = self.theta[k], self.theta[k + 1]
+        h = t1 - t0
+        a = (t1 - t) / h
+        b = 1.0 - a
+        m0, m1 = self.curvature[k], self.curvature[k + 1]
+        return (
+            a * self.values[k]
+            + b * self.values[k + 1]
+            + (h * h / 6.0) * ((a**3 - a) * m0 + (b**3 - b) * m1)
+        )
+
+
+def spline_curvature(x, y):
+    """Second derivatives of the natural cubic spline through (x, y) (K >= 2 knots)."""
+    n = x.shape[0]
+    if n < 3:
+        return jnp.zeros_like(y)
+    h = jnp.diff(x)
+    slope = jnp.diff(y) / h
+    rhs = 6.0 * (slope[1:] - slope[:-1])
+    diag = 2.0 * (h[:-1] + h[1:])
+    lower = jnp.concatenate([jnp.zeros(1), h[1:-1]])
+    upper = jnp.concatenate([h[1:-1], jnp.zeros(1)])
+    inner = jax.lax.linalg.tridiagonal_solve(lower, diag, upper, rhs[:, None])[:, 0]
+    return jnp.concatenate([jnp.zeros(1), inner, jnp.zeros(1)])
+
+
+def profile_bore(theta, radius, wall_start, wall_end, gear: int) -> ProfileBore:
+    """The :class:`ProfileBore` of gear 1 or 2 through the table (theta, radius)."""
+    theta = jnp.asarray(theta, dtype=jnp.float64)
+    radius = jnp.asarray(radius, dtype=jnp.float64)
+    return ProfileBore(
+        theta=theta,
+        values=radius,
+        curvature=spline_curvature(theta, radius),
+        start=wall_start if gear == 1 else wall_end,
+        wall_start=wall_start,
+        wall_end=wall_end,
+        sense=1 if gear == 1 else -1,
+    )
+
+
+def wall_angles(pump):
+    """(wall_start, wall_end) of gear 1 and of gear 2, counter-clockwise about each bore
+    centre: gear 1's wall runs around the bottom from the suction side (left) to the delivery
+    side, gear 2's, mirrored across the bisector, around the top from delivery to suction."""
     h = pump.housing
+    one = (0.5 * jnp.pi + h.suction_wall_end, 2.5 * jnp.pi - h.delivery_wall_end)
+    two = (-0.5 * jnp.pi + h.delivery_wall_end, 1.5 * jnp.pi - h.suction_wall_end)
+    return one, two
+
+
+def bores(pump, r_a):
+    """The two bores (gear 1 below, gear 2 above) of a pump, mirror images about the bisector:
+    circles of radius r_a + tip clearance, or the housing's bore profile where it has one."""
+    h = pump.housing
+    if h.bore_profile is not None:
+        p = h.bore_profile
+        return tuple(
+            profile_bore(p.theta, p.radius[g - 1], *ends, gear=g)
+            for g, ends in zip((1, 2), wall_angles(pump), strict=True)
+        )
     radius = r_a + h.tip_clearance
     # Gear 1: the wall runs around the bottom, from the suction side (left) to the delivery side.
     b1 = CircularBore(
@@ -66,7 +161,7 @@ _smin = smooth.smin
 CONTACT_SMOOTHING = 5e-8
 
 
-def tip_interference(bore: CircularBore, offset, r_a, samples: int = 3601):
+def tip_interference(bore, offset, r_a, samples: int = 3601):
     """How far a gear's tip circle, its centre at ``offset`` from the bore centre, reaches
     beyond the bore wall: (depth, extent), the largest radial overlap (m) and the angle of
     the wall arc over which it overlaps (rad), both 0 when the tip circle stays inside.
@@ -101,7 +196,7 @@ class TipGap(eqx.Module):
     present: Array
 
 
-def tip_gap(bore: CircularBore, offset, tip_lo, tip_hi, r_a, width, closed_below, floor_frac):
+def tip_gap(bore, offset, tip_lo, tip_hi, r_a, width, closed_below, floor_frac):
     """Tip gap of a tooth whose tip land spans angles [tip_lo, tip_hi] about its gear centre.
 
     Thesis rules (§2.6.1), made smooth: the gap is the tip land's part under the housing wall;

@@ -63,6 +63,12 @@ _THROAT = "#d62728"
 # --- figures and files ----------------------------------------------------------------------
 
 
+def _largest_radius(bore) -> float:
+    """The largest radius of a bore over its wall (a circle's radius; a worn bore's deepest)."""
+    t = jnp.linspace(bore.wall_start, bore.wall_end, 181)
+    return float(jnp.max(bore.radius(t)))
+
+
 def new_figure(figsize=(8.0, 6.0)):
     """A matplotlib Figure on an Agg canvas (no pyplot, no global state)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -270,7 +276,7 @@ def draw_gear_pair(
             ax.add_patch(Polygon(part, closed=True, facecolor=colour, edgecolor="none", zorder=1))
 
     # Relief-groove footprints: beyond their edge toward the port, in their band about I/2.
-    x_far = 1.15 * (r_a + float(geometry.bores[0].radius_ - s.r_a) * k)
+    x_far = 1.15 * (r_a + (_largest_radius(geometry.bores[0]) - float(s.r_a)) * k)
     grooves = (
         (float(s.groove_delivery) * k, float(s.groove_widths[0]) * k, +1.0),
         (float(s.groove_suction) * k, float(s.groove_widths[1]) * k, -1.0),
@@ -309,7 +315,8 @@ def draw_gear_pair(
     # Housing bores (gear centres on their bore centres: no micromotion).
     for bore, centre in zip(geometry.bores, (d["o1"], d["o2"]), strict=True):
         t = np.linspace(float(bore.wall_start), float(bore.wall_end), 96)
-        wall = centre * k + float(bore.radius_) * k * np.stack([np.cos(t), np.sin(t)], axis=1)
+        r = np.asarray(bore.radius(jnp.asarray(t)))[:, None]
+        wall = centre * k + r * k * np.stack([np.cos(t), np.sin(t)], axis=1)
         ax.plot(wall[:, 0], wall[:, 1], color=_BORE, lw=2.0, zorder=4)
 
     ax.axhline(level, color="0.4", lw=0.6, ls="--", zorder=4)
@@ -325,7 +332,7 @@ def draw_gear_pair(
         ax.set_xlim(-half_x, half_x)
         ax.set_ylim(level - half_y, level + half_y)
     else:
-        r_out = 1.12 * float(geometry.bores[0].radius_) * k
+        r_out = 1.12 * _largest_radius(geometry.bores[0]) * k
         ax.set_xlim(-r_out, r_out)
         ax.set_ylim(-r_out, cd + r_out)
         ax.text(0.98 * r_out, level, "delivery", ha="right", va="bottom", fontsize=8)

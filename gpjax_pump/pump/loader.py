@@ -24,9 +24,10 @@ import tomli_w
 
 from ..edges import atomic_write_text, did_you_mean, suggest
 from . import schema
+from .bore import BoreProfile, read_bore_profile, write_bore_profile
 from .errors import PumpFileError, format_value, problem
-from .model import Pump, build_pump, to_values
-from .validation import validate
+from .model import Pump, build_pump, to_values, with_bore_profile
+from .validation import tip_radius_of, validate, wall_arc
 
 __all__ = [
     "PumpFileError",
@@ -441,9 +442,32 @@ def load_pump_with_warnings(
             raise PumpFileError.collect(problems)
         pump = build_pump(checked)
         found = validate(pump, changed=set(changed))
+        name = checked.get(_PROFILE_KEY, "")
+        if name:
+            pump = with_bore_profile(pump, _read_profile(pump, _base_dir(source), name), name)
+            found = validate(pump, changed=set(changed))
     except PumpFileError as e:
         raise e.with_source(label) from None
     return pump, found
+
+
+_PROFILE_KEY = "housing.bore_profile_file"
+
+
+def _base_dir(source: str | os.PathLike) -> Path:
+    """The folder a pump file's relative file names start from."""
+    if isinstance(source, str) and source in list_pumps():
+        return pump_path(source).parent
+    return Path(source).parent
+
+
+def _read_profile(pump: Pump, base: Path, name: str) -> BoreProfile:
+    path = Path(name)
+    return read_bore_profile(
+        path if path.is_absolute() else base / path,
+        arc=wall_arc(pump),
+        tip_radius=tip_radius_of(pump),
+    )
 
 
 def load_pump(source: str | os.PathLike, overrides: list[str] | Mapping | None = None) -> Pump:
@@ -484,6 +508,13 @@ def export_pump(name: str, path: str | os.PathLike, *, overwrite: bool = False) 
         raise _unknown_pump(name)
     path = Path(path)
     text = _with_pump_name(_read_named(name), path.stem)
+    profile = flatten(_parse_toml(text, name))[0].get(_PROFILE_KEY, "")
+    if profile:
+        # The copy names its bore profile by the same relative path, so it goes beside it.
+        source, target = pump_path(name).parent / profile, path.parent / profile
+        if target.exists() and not overwrite:
+            raise FileExistsError(f"{target} exists")
+        atomic_write_text(target, source.read_text(encoding="utf-8"), overwrite=True)
     return atomic_write_text(path, text, overwrite=overwrite)
 
 
@@ -517,6 +548,8 @@ def pump_to_toml(pump: Pump, header: str | None = None) -> str:
     checked = check_values(values)
     tree: dict = {}
     for spec in schema.FIELDS:
+        if spec.key == _PROFILE_KEY and checked[spec.key] == spec.default:
+            continue  # circular bores: the key stays out of the file
         node = tree
         *sections, leaf = spec.key.split(".")
         for part in sections:
@@ -537,18 +570,34 @@ def dump_pump(
     *,
     overwrite: bool = False,
     header: str | None = None,
+    profile_name: str | None = None,
 ) -> Path:
     """Write ``pump`` as a pump file that :func:`load_pump` reads back to the same values.
+
+    A pump with a bore profile is written with its profile CSV beside it, named
+    ``profile_name`` (default ``<stem>.bore.csv``), which ``housing.bore_profile_file`` names.
 
     The pump is checked against the schema and for physical consistency before anything is
     written; the file appears whole or not at all (temporary file and rename). ``header`` is an
     optional comment (e.g. what a calibration fitted). Raises :class:`PumpFileError` for an
     invalid pump and :class:`FileExistsError` when ``path`` exists and ``overwrite`` is false.
     """
+    path = Path(path)
+    profile = pump.housing.bore_profile
+    name = "" if profile is None else (profile_name or f"{path.stem}.bore.csv")
+    pump = with_bore_profile(pump, profile, name)
     text = pump_to_toml(pump, header)
     # Validate what will be written, exactly as it will be read back.
     values, problems = flatten(tomllib.loads(text))
     if problems:
         raise PumpFileError.collect(problems)
-    validate(build_pump(check_values(values)))
-    return atomic_write_text(Path(path), text, overwrite=overwrite)
+    validate(build_pump(check_values(values), profile))
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists")
+    if profile is not None:
+        write_bore_profile(
+            profile,
+            path.parent / name,
+            header=f"Bore profile of pump {pump.name!r} ({path.name}).",
+        )
+    return atomic_write_text(path, text, overwrite=overwrite)

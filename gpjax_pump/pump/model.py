@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 
 from . import schema
+from .bore import BoreProfile
 
 Array = jax.Array
 
@@ -46,17 +47,25 @@ class Tool(eqx.Module):
 
 
 class Housing(eqx.Module):
-    """Circular bores around each gear, ending at the delivery and suction ports.
+    """The bores around each gear, ending at the delivery and suction ports.
 
     ``delivery_wall_end`` and ``suction_wall_end`` are angles from the line of centres, measured
     at each bore centre, where the wall stops (P_D1/P_D2 and P_S1/P_S2 of the thesis's Fig. 26);
     both gears are mirror images about the line between the ports.
+
+    The bores are circles of radius r_a + ``tip_clearance`` unless ``bore_profile`` holds a
+    radius table per gear (a worn or measured housing, :class:`~gpjax_pump.pump.bore.
+    BoreProfile`); ``tip_clearance`` is then the clearance of the housing as machined, the
+    reference its wear is measured from. ``bore_profile_file`` is the file name as the pump
+    file writes it (empty for none): a record, not an input of any computation.
     """
 
     tip_clearance: Array
     bushing_gap: Array
     delivery_wall_end: Array
     suction_wall_end: Array
+    bore_profile_file: str = eqx.field(static=True, default="")
+    bore_profile: BoreProfile | None = None
 
 
 class Bearings(eqx.Module):
@@ -227,12 +236,13 @@ _NESTED = {
 }
 
 
-def build_pump(values: dict[str, object]) -> Pump:
+def build_pump(values: dict[str, object], bore_profile: BoreProfile | None = None) -> Pump:
     """Build a :class:`Pump` from dotted keys with values in file units.
 
     ``values`` must already be validated (types and ranges); absent keys take the schema
     default. Floats become float64 arrays in SI, except numerics, which stay static Python
-    numbers (in SI too).
+    numbers (in SI too). ``bore_profile``: the table that ``housing.bore_profile_file`` names,
+    already read (the loader reads it relative to the pump file).
     """
     tree: dict = {}
     for spec in schema.FIELDS:
@@ -255,6 +265,9 @@ def build_pump(values: dict[str, object]) -> Pump:
         return cls(**kwargs)
 
     sections = {k: make((k,), v) for k, v in tree.items() if isinstance(v, dict)}
+    if bore_profile is not None:
+        profile = BoreProfile(theta=_arr(bore_profile.theta), radius=_arr(bore_profile.radius))
+        sections["housing"] = dataclasses.replace(sections["housing"], bore_profile=profile)
     return Pump(
         name=tree["name"],
         description=tree["description"],
@@ -304,7 +317,18 @@ def anonymous(pump: Pump) -> Pump:
     """The same pump without its name and description.
 
     Jitted functions take pumps as arguments, and static fields are part of their compilation
-    key; stripping the metadata lets two pumps that differ only in name or parameter values
-    share one compiled function.
+    key; stripping the metadata (and the bore profile's file name, whose table is an array
+    leaf) lets two pumps that differ only in name or parameter values share one compiled
+    function.
     """
-    return dataclasses.replace(pump, name="", description="")
+    housing = dataclasses.replace(pump.housing, bore_profile_file="")
+    return dataclasses.replace(pump, name="", description="", housing=housing)
+
+
+def with_bore_profile(pump: Pump, profile: BoreProfile | None, file: str = "") -> Pump:
+    """A copy of ``pump`` whose housing has the bore ``profile`` (None: the circular bores),
+    recorded as read from ``file``."""
+    if profile is not None:
+        profile = BoreProfile(theta=_arr(profile.theta), radius=_arr(profile.radius))
+    housing = dataclasses.replace(pump.housing, bore_profile=profile, bore_profile_file=file)
+    return dataclasses.replace(pump, housing=housing)

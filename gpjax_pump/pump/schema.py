@@ -200,7 +200,8 @@ FIELDS: tuple[FieldSpec, ...] = (
         0.0,
         1.0,
         low_open=True,
-        doc="radial clearance between the bore and the tip circle, R_bore - r_a",
+        doc="radial clearance between the bore and the tip circle, R_bore - r_a (with a "
+        "bore profile: that of the housing as machined, the reference of its wear)",
     ),
     _f(
         "housing.bushing_gap_mm",
@@ -227,6 +228,17 @@ FIELDS: tuple[FieldSpec, ...] = (
         180.0,
         doc="angle from the line of centres where the bore wall ends on the suction side "
         "(points P_S1, P_S2)",
+    ),
+    FieldSpec(
+        "housing.bore_profile_file",
+        kind="str",
+        path=("housing", "bore_profile_file"),
+        default="",
+        differentiable=False,
+        doc="CSV of the bore radius against theta for both gears (columns theta_deg, "
+        "radius_driving_mm, radius_driven_mm; theta = 0 where the housing starts on the "
+        "suction side), relative to the pump file: a worn or measured housing. Empty: "
+        "circular bores of radius r_a + tip_clearance",
     ),
     # --- journal bearings ----------------------------------------------------------------------
     _f(

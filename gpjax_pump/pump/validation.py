@@ -22,10 +22,11 @@ from collections.abc import Callable, Iterable
 from .. import units as u
 from . import involute as inv
 from . import schema
+from .bore import check_profile
 from .errors import PumpFileError, problem
 from .model import Pump, get_value
 
-__all__ = ["CLEARANCE_RATIO", "PumpSummary", "summarize", "validate"]
+__all__ = ["CLEARANCE_RATIO", "PumpSummary", "summarize", "tip_radius_of", "validate", "wall_arc"]
 
 # Radial clearance over journal radius, C/R. Hydrodynamic journal bearings are made with
 # 0.0005-0.005; the band is wider so that unusual but real designs (and a calibration
@@ -134,6 +135,18 @@ def summarize(pump: Pump) -> PumpSummary:
     )
 
 
+def tip_radius_of(pump: Pump) -> float:
+    """The gears' tip radius r_a (m), from the closed form."""
+    g = pump.gears
+    return _f(inv.tip_radius(g.module, g.teeth, g.profile_shift, pump.tool.dedendum_coeff))
+
+
+def wall_arc(pump: Pump) -> float:
+    """The angle each bore wall spans about its centre, from suction to delivery (rad)."""
+    h = pump.housing
+    return 2.0 * math.pi - _f(h.delivery_wall_end) - _f(h.suction_wall_end)
+
+
 def _bisect(f: Callable[[float], float], lo: float, hi: float, iterations: int = 60) -> float:
     """A root of ``f`` in [lo, hi] where ``f`` changes sign (nan if it does not)."""
     flo, fhi = f(lo), f(hi)
@@ -200,6 +213,8 @@ def validate(pump: Pump, *, changed: Iterable[str] = ()) -> list[str]:
     """
     changed = set(changed)
     _check_ranges(pump)
+    if pump.housing.bore_profile is not None:
+        check_profile(pump.housing.bore_profile, arc=wall_arc(pump), tip_radius=tip_radius_of(pump))
     s = summarize(pump)
     t, h, b, lat = pump.tool, pump.housing, pump.bearings, pump.lateral_gap
     z, m, alpha, x = s.teeth, s.module, s.pressure_angle, s.profile_shift
