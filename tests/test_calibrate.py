@@ -310,3 +310,60 @@ def test_calibrate_command_json_and_bad_keys(capsys, tmp_path, truth_file, no_cl
     assert get_value(load_pump(obj["pump_file"]), KEY) == pytest.approx(p["value"], rel=1e-9)
     assert (tmp_path / "fit" / "calibration-flow.png").stat().st_size > 1000
     assert json.loads((tmp_path / "fit" / "calibration.json").read_text())["parameters"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Experiment design
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("criterion", ["D", "A"])
+def test_exchange_design_reaches_the_exhaustive_optimum(criterion):
+    """Greedy start and Fedorov exchanges against every subset, on random information sets of
+    ten candidates, three keys and two readings a point (log-normal scales, so some points
+    dominate): the design found is the best one."""
+    import itertools
+
+    from gpjax_pump.calibration.design import _score, exchange_design
+
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        jac = rng.normal(size=(10, 2, 3)) * rng.lognormal(size=(10, 1, 1))
+        info = np.einsum("ita,itb->iab", jac, jac)
+        budget = int(rng.integers(2, 6))
+        got = exchange_design(info, budget, criterion)
+        assert len(set(got)) == budget
+        none = np.zeros((3, 3))
+        best = max(
+            _score(info[list(c)].sum(axis=0), criterion, none)
+            for c in itertools.combinations(range(10), budget)
+        )
+        assert _score(info[got].sum(axis=0), criterion, none) >= best - 1e-9 * abs(best)
+
+
+def test_design_command_sigma_is_the_calibrations_own(capsys, first_evaluation, no_cli_cache):
+    """`calibrate --design` on the two calibration points: the whole grid's 1 sigma is the one
+    a calibration on those points reports (unscaled: the stated noise taken as right), and a
+    design of one point knows the key less well than both."""
+    prob, u0, ev = first_evaluation
+    unc = cal.parameter_uncertainty(prob, ev, 2)
+    code, out, err = _run(
+        capsys, "calibrate", "ref-8.2cc", "--design", "--speeds-rpm", "1500:2500:1000",
+        "--pressures-bar", f"{PRESSURE:g}", "--temperatures-c", f"{TEMPERATURE:g}",
+        "--budget", "1", "--fit", KEY, "--targets", "flow", "--json",
+    )  # fmt: skip
+    assert code == 0, err
+    obj = json.loads(out)
+    assert obj["std_reference"][KEY] == pytest.approx(float(unc.std_unscaled[0]), rel=1e-9)
+    assert obj["std"][KEY] > obj["std_reference"][KEY]
+    (point,) = obj["design"]
+    assert set(point) == {"speed_rpm", "p_delivery_bar", "T_oil_degC"}
+    assert point["speed_rpm"] in SPEEDS and obj["candidates"] == 2 and obj["criterion"] == "D"
+    for argv, word in (
+        (["--design", "--speeds-rpm", "1500", "--pressures-bar", "200"], "--temperatures-c"),
+        (["--speeds-rpm", "1500", "--bench", "x.csv", "--fit", KEY], "only with --design"),
+        (["--design", "--speeds-rpm", "1500", "--pressures-bar", "200", "--temperatures-c",
+          "40", "--budget", "2"], "--budget 2"),
+    ):  # fmt: skip
+        code, _, err = _run(capsys, "calibrate", "ref-8.2cc", *argv)
+        assert code == 2 and word in err, err

@@ -21,9 +21,12 @@ The pieces, in the order a fit uses them:
 - :mod:`.uncertainty`: the Gauss-Newton covariance scaled by the residual variance, and the
   identifiability warnings;
 - :mod:`.result`: :class:`CalibrationResult` and its reports (JSON dict, text, pump file);
-- :mod:`.fit`: :func:`calibrate`, which ties them together (starts, runs, result).
+- :mod:`.fit`: :func:`calibrate`, which ties them together (starts, runs, result);
+- :mod:`.design`: :func:`design_experiment`, the operating points to measure before any fit,
+  D- or A-optimal from the model's Fisher information.
 """
 
+from .design import CRITERIA, Design, design_experiment
 from .fit import calibrate
 from .keys import (
     DEFAULT_FACTOR,
@@ -49,6 +52,7 @@ from .uncertainty import (
 __all__ = [
     "CONDITION_LIMIT",
     "CORRELATION_LIMIT",
+    "CRITERIA",
     "DEFAULT_FACTOR",
     "GEOMETRY_PREFIXES",
     "REL_STD_LIMIT",
@@ -56,6 +60,7 @@ __all__ = [
     "CalibrationError",
     "CalibrationProblem",
     "CalibrationResult",
+    "Design",
     "Evaluation",
     "Run",
     "Uncertainty",
@@ -63,6 +68,7 @@ __all__ = [
     "bounds_for",
     "calibrate",
     "check_fit_keys",
+    "design_experiment",
     "fittable_keys",
     "is_geometry_key",
     "levenberg_marquardt",

@@ -8,8 +8,15 @@ identifiability warnings naming the parameters, RMS residuals before and after. 
 DIR`` it writes the calibrated pump file, the JSON report and the figures (model vs bench
 against pressure, per speed), each whole or not at all.
 
-Exit codes: 0 fitted and converged, 2 bad input (unknown or non-numeric --fit key, bad bounds,
-a bench file that breaks the format), 1 anything else, including a fit that did not converge.
+With ``--design`` (no bench file) it answers the question before the bench: which ``--budget``
+operating points of a candidate grid (``--speeds-rpm``, ``--pressures-bar``, ``--temperatures-c``
+in ``sweep``'s syntax) pin the keys down best, D- or A-optimal from the model's Fisher
+information at the keys' current values (:mod:`gpjax_pump.calibration.design`), and the 1 sigma
+that design and the whole grid would give with the thesis bench's noise.
+
+Exit codes: 0 fitted and converged (or a design found), 2 bad input (unknown or non-numeric
+--fit key, bad bounds, a bench file that breaks the format), 1 anything else, including a fit
+that did not converge.
 """
 
 from __future__ import annotations
@@ -19,11 +26,13 @@ from pathlib import Path
 
 from ..edges import check_output_dir
 from .common import (
+    GRID_AXES,
     UsageError,
     add_json_option,
     add_pump_argument,
     emit,
     geometry_of,
+    grid_of,
     info,
     load_pump_from_args,
     programs_dir,
@@ -45,9 +54,29 @@ def register(subparsers) -> argparse.ArgumentParser:
         "and RMS residuals before and after. The first evaluation compiles for minutes.",
     )
     add_pump_argument(parser)
-    parser.add_argument("--bench", required=True, metavar="FILE.csv", help="performance CSV")
+    parser.add_argument("--bench", metavar="FILE.csv", help="performance CSV (not with --design)")
     parser.add_argument(
-        "--fit", required=True, metavar="KEYS", help="comma-separated pump-file keys to fit"
+        "--fit",
+        metavar="KEYS",
+        help="comma-separated pump-file keys to fit (required with --bench; with --design the "
+        f"default is {','.join(DESIGN_KEYS)})",
+    )
+    design = parser.add_argument_group("experiment design (--design, no bench file needed)")
+    design.add_argument(
+        "--design",
+        action="store_true",
+        help="choose the --budget points of the candidate grid that minimise the fitted keys' "
+        "covariance, instead of fitting",
+    )
+    for flag, what, example in GRID_AXES:
+        design.add_argument(flag, metavar="AXIS", help=f"candidates: {what}, e.g. {example}")
+    design.add_argument("--budget", type=int, metavar="N", help="how many points to measure")
+    design.add_argument(
+        "--criterion",
+        choices=("D", "A"),
+        default="D",
+        help="D: the smallest joint confidence region (det); A: the smallest sum of relative "
+        "variances (default D)",
     )
     parser.add_argument(
         "--bounds",
@@ -84,10 +113,26 @@ def register(subparsers) -> argparse.ArgumentParser:
     return parser
 
 
+MAX_DESIGN_CANDIDATES = 2_000
+DESIGN_KEYS = ("lateral_gap.height_mm", "leakage.flank.cq_max", "leakage.flank.lambda_crit")
+
+
 def run(args: argparse.Namespace) -> int:
     from .. import calibration as cal
     from ..bench import BenchFileError, load_performance_csv
 
+    if args.design:
+        return _run_design(args)
+    given = [flag for flag, _, _ in GRID_AXES if getattr(args, flag[2:].replace("-", "_"))]
+    if args.budget is not None:
+        given.append("--budget")
+    if given:
+        raise UsageError(f"{', '.join(given)}: allowed only with --design")
+    if args.bench is None or args.fit is None:
+        missing = " and ".join(
+            f for f, v in (("--bench", args.bench), ("--fit", args.fit)) if not v
+        )
+        raise UsageError(f"{missing} required (or --design to choose the points to measure)")
     keys = cal.check_fit_keys(args.fit.split(","))
     bounds = cal.parse_bounds(args.bounds)
     if args.multistart < 0:
@@ -179,3 +224,78 @@ def run(args: argparse.Namespace) -> int:
 
     emit(args, payload, human)
     return 0 if res.converged else 1
+
+
+def _run_design(args: argparse.Namespace) -> int:
+    from .. import calibration as cal
+    from ..calibration.design import design_experiment
+
+    if args.bench is not None:
+        raise UsageError("--bench: not with --design (a design chooses the points to measure)")
+    missing = [f for f, _, _ in GRID_AXES if not getattr(args, f[2:].replace("-", "_"))]
+    if args.budget is None:
+        missing.append("--budget")
+    if missing:
+        raise UsageError(f"--design needs {', '.join(missing)}")
+    keys = cal.check_fit_keys((args.fit or ",".join(DESIGN_KEYS)).split(","))
+    bounds = cal.parse_bounds(args.bounds)
+    speeds, pressures, temps = grid_of(args)
+    n = len(speeds) * len(pressures) * len(temps)
+    if n > MAX_DESIGN_CANDIDATES:
+        raise UsageError(
+            f"the candidate grid has {n:,} points; allowed: at most {MAX_DESIGN_CANDIDATES:,} "
+            "(each candidate is a solve with its tangents; a coarser step)"
+        )
+    if not 1 <= args.budget <= n:
+        raise UsageError(f"--budget {args.budget}: allowed: 1 to the {n} candidate points")
+    targets = ("flow", "torque")
+    if args.targets is not None:
+        targets = tuple(t.strip() for t in args.targets.split(","))
+        bad = [t for t in targets if t not in ("flow", "torque")]
+        if bad or not targets:
+            raise UsageError(f"--targets {args.targets!r}: allowed: flow, torque or flow,torque")
+    pump, pump_warnings = load_pump_from_args(args, echo_warnings=True)
+    cal.bounds_for(pump, keys, bounds)
+    try:
+        d = design_experiment(
+            pump,
+            speeds,
+            pressures,
+            temps,
+            keys,
+            args.budget,
+            criterion=args.criterion,
+            targets=targets,
+            bounds=bounds,
+            geometry=geometry_of(args, pump),
+            progress=None if args.json else info,
+            programs=programs_dir(args),
+        )
+    except cal.CalibrationError as e:
+        raise UsageError(str(e)) from None
+    payload = {"pump": pump.name, "source": str(args.pump), **d.to_json()}
+    payload["pump_warnings"] = list(pump_warnings)
+
+    def human() -> str:
+        lines = [
+            f"{d.criterion}-optimal design of {d.budget} of {d.candidates} candidate points "
+            f"for {', '.join(d.keys)} ({' and '.join(d.targets)}; noise "
+            + ", ".join(f"{k} {v:g}" for k, v in d.noise.items())
+            + "):"
+        ]
+        for p in d.points:
+            lines.append(
+                f"  {p['speed_rpm']:g} rpm, {p['p_delivery_bar']:g} bar, {p['T_oil_degC']:g} degC"
+            )
+        lines.append("1 sigma (relative) with the design / with every candidate:")
+        for k in d.keys:
+            lines.append(
+                f"  {k}: {d.std[k]:.4g} ({100 * d.std_relative[k]:.3g} %) / "
+                f"{d.std_reference[k]:.4g} ({100 * d.std_reference_relative[k]:.3g} %)"
+            )
+        if d.dropped:
+            lines.append(f"{len(d.dropped)} candidate(s) did not converge and were left out")
+        return "\n".join(lines)
+
+    emit(args, payload, human)
+    return 0
