@@ -441,9 +441,14 @@ def simulate(
     return solve(model, op)
 
 
-def physics_warnings(values: dict) -> list[str]:
+def physics_warnings(values: dict, closed_below_um: float = 0.0) -> list[str]:
     """What a reader of :func:`to_engineering`'s values should know before trusting them: a
-    friction law used outside its stated range, tips in contact with the housing."""
+    friction law used outside its stated range, tips in contact with the housing.
+
+    ``closed_below_um``: the pump's ``leakage.tip.closed_below_um``. A tip reaching less than
+    that beyond the bore is not worth a warning: the tip gap is taken as closed below it
+    anyway (a run-in bore, cut at a few operating points, is passed by a fraction of a
+    micrometre at others)."""
     out = []
     if values.get("mesh_friction_outside"):
         out.append(
@@ -451,7 +456,7 @@ def physics_warnings(values: dict) -> list[str]:
             + values["mesh_friction_outside"]
         )
     for gear, t in values.get("tip_interference", {}).items():
-        if t["depth_um"] > 0.0:
+        if t["depth_um"] > closed_below_um:
             out.append(
                 f"the {gear} gear's tips reach {t['depth_um']:.1f} um beyond the bore over "
                 f"{t['extent_deg']:.1f} deg of the wall; that arc is treated as a bore worn "

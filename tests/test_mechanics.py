@@ -320,23 +320,28 @@ def test_simulate_command_json(model, monkeypatch, tmp_path):
 def tangent(model):
     op = sim.operating_point(2000.0, 150.0, 0.0, 40.0)
 
-    def outputs(h, c):
-        pump = set_si(model.pump, "lateral_gap.height_mm", h)
-        pump = set_si(pump, "bearings.radial_clearance_mm", c)
+    def outputs(*x):
+        pump = model.pump
+        for k, v in zip(TANGENT_KEYS, x, strict=True):
+            pump = set_si(pump, k, v)
         res = sim.solve(eqx.tree_at(lambda m: m.pump, model, pump), op)
         return jnp.stack([res.torque, res.volumetric_efficiency])
 
-    return jax.jit(lambda x, t: jax.jvp(outputs, (x[0], x[1]), (t[0], t[1])))
+    return jax.jit(lambda x, t: jax.jvp(outputs, tuple(x), tuple(t)))
+
+
+EMPIRICAL = ("mechanics.coulomb_torque_Nm", "mechanics.pressure_friction_coeff")
+TANGENT_KEYS = ("lateral_gap.height_mm", "bearings.radial_clearance_mm", *EMPIRICAL)
 
 
 @pytest.mark.parametrize("which", ["lateral_gap.height_mm", "bearings.radial_clearance_mm"])
 def test_gradients_through_the_coupled_solve_match_finite_differences(model, tangent, which):
     """d(torque)/d(theta) and d(eta_vol)/d(theta) by forward mode (implicit differentiation of
     the eccentricity fixed point and of the periodic orbit) against central differences."""
-    keys = ["lateral_gap.height_mm", "bearings.radial_clearance_mm"]
+    keys = list(TANGENT_KEYS)
     x0 = jnp.asarray([get_si(model.pump, k) for k in keys])
     j = keys.index(which)
-    t = jnp.zeros(2).at[j].set(1.0)
+    t = jnp.zeros(len(keys)).at[j].set(1.0)
     _, d = tangent(x0, t)
     step = 0.02 * float(x0[j])
     plus, _ = tangent(x0.at[j].add(step), t)
@@ -370,3 +375,37 @@ def test_bearing_closed_form_through_the_pump_balance(batch, model):
             * np.sqrt(np.pi**2 * (1 - e**2) + 16 * e**2)
         )
         assert w == pytest.approx(0.5 * float(jnp.linalg.norm(m.gear_force[gear])), rel=1e-6)
+
+
+def test_empirical_friction_adds_its_closed_form_and_nothing_else(model):
+    """Wilson's terms T_c + C_f V_d dp / (2 pi) load the shaft only: the torque rises by exactly
+    that, every hydraulic and bearing result stays as it was (they are off by default)."""
+    op = sim.operating_point(2000.0, 150.0, 0.0, 40.0)
+    base = sim.solve(model, op)
+    pump = set_si(set_si(model.pump, EMPIRICAL[0], 0.8), EMPIRICAL[1], 0.03)
+    more = sim.solve(eqx.tree_at(lambda m: m.pump, model, pump), op)
+    v_d = float(model.geometry.sealed_displacement)
+    expected = 0.8 + 0.03 * v_d * 150e5 / (2.0 * np.pi)
+    assert float(base.mechanics.torque_loss["empirical"]) == 0.0
+    assert float(more.mechanics.torque_loss["empirical"]) == pytest.approx(expected, rel=1e-12)
+    assert float(more.torque - base.torque) == pytest.approx(expected, rel=1e-9)
+    assert float(more.flow) == float(base.flow)
+    np.testing.assert_array_equal(np.asarray(more.eccentricity), np.asarray(base.eccentricity))
+    assert float(more.hydromechanical_efficiency) < float(base.hydromechanical_efficiency)
+
+
+def test_empirical_friction_gradients_match_finite_differences(model, tangent):
+    """d(torque)/d(T_c) = 1 and d(torque)/d(C_f) = V_d dp / (2 pi) through the coupled solve's
+    implicit tangent, against central differences of the solve (the terms are linear in
+    their coefficients, so the differences are exact up to rounding), and eta_vol unmoved."""
+    x0 = jnp.asarray([get_si(model.pump, k) for k in TANGENT_KEYS]).at[2:].set([0.5, 0.02])
+    for j, step in ((2, 0.05), (3, 0.002)):
+        t = jnp.zeros(4).at[j].set(1.0)
+        _, d = tangent(x0, t)
+        plus, _ = tangent(x0.at[j].add(step), t)
+        minus, _ = tangent(x0.at[j].add(-step), t)
+        fd = (float(plus[0]) - float(minus[0])) / (2.0 * step)
+        assert float(d[0]) == pytest.approx(fd, rel=1e-6), TANGENT_KEYS[j]
+        assert float(d[1]) == 0.0
+    _, d = tangent(x0, jnp.zeros(4).at[2].set(1.0))
+    assert float(d[0]) == pytest.approx(1.0, rel=1e-9)

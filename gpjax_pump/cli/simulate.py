@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     res.flow.block_until_ready()
     solve_seconds = time.perf_counter() - t1
     values = to_engineering(res)
-    notes = physics_warnings(values)
+    notes = physics_warnings(values, float(pump.leakage.tip.closed_below) / 1e-6)
     if not args.json:
         for note in notes:
             info(f"warning: {note}")

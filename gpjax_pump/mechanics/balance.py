@@ -63,7 +63,7 @@ from . import losses, mesh
 
 Array = jax.Array
 
-LOSS_PARTS = ("pressure", "tip", "lateral", "drain", "journal", "mesh")
+LOSS_PARTS = ("pressure", "tip", "lateral", "drain", "journal", "mesh", "empirical")
 # The stated validity of the Drozdov-Gavrikov coefficient, in the order of
 # ``MechanicsResult.mesh_friction_flags``.
 MESH_FRICTION_RANGES = (
@@ -346,11 +346,15 @@ def balance(
     else:
         m_mesh, f_m, f_ok = jnp.asarray(0.0), jnp.asarray(0.0), jnp.asarray(True)
         f_flags = jnp.ones(4, dtype=bool)
-    shaft = t_res[:, 0] + t_res[:, 1] + m_mesh
-    torque = jnp.mean(shaft)
-
     dp = op.p_delivery - op.p_suction
     t_th = losses.theoretical_torque(geo.sealed_displacement, dp)
+    # Beyond the thesis: Wilson's empirical friction, a constant and a part proportional to
+    # the pressure difference, for the bushing faces' mixed and boundary friction that §8.3
+    # names as the model's missing torque. Both default to 0; they load the shaft only (their
+    # reaction is in the housing, not in the mesh or the bearings).
+    m_emp = pump.mechanics.coulomb_torque + pump.mechanics.pressure_friction * jnp.abs(t_th)
+    shaft = t_res[:, 0] + t_res[:, 1] + m_mesh + m_emp
+    torque = jnp.mean(shaft)
     eta_hm = t_th / torque
     eta_total = flow * dp / (torque * omega)
     parts = {
@@ -360,6 +364,7 @@ def balance(
         "drain": jnp.sum(t_drain),
         "journal": jnp.sum(t_journal),
         "mesh": m_mesh,
+        "empirical": m_emp,
     }
     return MechanicsResult(
         torque=torque,

@@ -166,6 +166,8 @@ class Mechanics(eqx.Module):
     rolling_velocity: str = eqx.field(static=True)
     youngs_modulus: Array
     poisson_ratio: Array
+    coulomb_torque: Array  # empirical T_c (N m), default 0
+    pressure_friction: Array  # empirical C_f (of the theoretical torque), default 0
 
 
 class Chambers(eqx.Module):

@@ -660,6 +660,29 @@ FIELDS: tuple[FieldSpec, ...] = (
         doc="Poisson's ratio of the gears",
         origin="thesis",
     ),
+    # Empirical loss terms beyond the thesis (default off), for calibration to measured torque.
+    _f(
+        "mechanics.coulomb_torque_Nm",
+        ("mechanics", "coulomb_torque"),
+        "Nm",
+        0.0,
+        100.0,
+        default=0.0,
+        doc="empirical constant friction torque T_c added to the shaft torque (Wilson's "
+        "Coulomb term; the bushings' mixed and boundary friction the thesis's model lacks, "
+        "§8.3); 0: off",
+    ),
+    _f(
+        "mechanics.pressure_friction_coeff",
+        ("mechanics", "pressure_friction"),
+        "",
+        0.0,
+        0.5,
+        default=0.0,
+        doc="empirical friction torque proportional to the pressure difference, C_f times the "
+        "theoretical torque V_d (p_D - p_S) / (2 pi) with V_d of Eq. 102 (Wilson's C_f "
+        "term); 0: off",
+    ),
     # --- chamber definition (thesis case logic, made continuous) -------------------------------
     _f(
         "chambers.l_min_mm",
