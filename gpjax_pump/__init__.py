@@ -16,6 +16,8 @@ what this module lists in ``__all__``; everything else may change. In the order 
   :func:`read_bore_profile`, :func:`write_bore_profile`, :func:`with_bore_profile`; a pump file
   names one with ``housing.bore_profile_file``) and CMM measurements (:func:`load_cmm`,
   :class:`CmmMeasurement`);
+- pressure ripple in a delivery line: :func:`solve_ripple` (:class:`RippleResult`), lines from
+  :func:`load_line` (:class:`DeliveryLine`), :func:`measured_harmonics` of a bench record;
 - figures (PNG, matplotlib's Agg backend): :func:`geometry_figures`, :func:`simulate_figures`,
   :func:`sweep_figures`, :func:`calibration_figures`, :func:`bore_profile_figure`;
 - compiled programs kept between processes: :func:`enable_compilation_cache`;
@@ -55,6 +57,9 @@ from .fluid import oil_from_spec as oil_from_spec
 from .geometry.build import Geometry as Geometry
 from .geometry.build import build_geometry as build_geometry
 from .hydraulics.model import OperatingPoint as OperatingPoint
+from .line import DeliveryLine as DeliveryLine
+from .line import LineFileError as LineFileError
+from .line import load_line as load_line
 from .maps import SweepResult as SweepResult
 from .maps import sweep as sweep
 from .plots.calibrate import calibration_figures as calibration_figures
@@ -78,6 +83,9 @@ from .pump.model import set_si as set_si
 from .pump.model import with_bore_profile as with_bore_profile
 from .pump.validation import summarize as summarize
 from .pump.validation import validate as validate
+from .ripple import RippleResult as RippleResult
+from .ripple import measured_harmonics as measured_harmonics
+from .ripple import solve_ripple as solve_ripple
 from .solver import Model as Model
 from .solver import build_model as build_model
 from .solver import derived_displacement as derived_displacement
@@ -93,9 +101,11 @@ __all__ = [
     "BoreProfile",
     "CalibrationResult",
     "CmmMeasurement",
+    "DeliveryLine",
     "Geometry",
     "InputError",
     "JournalBearing",
+    "LineFileError",
     "Model",
     "Oil",
     "OperatingPoint",
@@ -105,6 +115,7 @@ __all__ = [
     "PumpFileError",
     "PumpResult",
     "RippleData",
+    "RippleResult",
     "RunInResult",
     "RunInStep",
     "SweepResult",
@@ -123,10 +134,12 @@ __all__ = [
     "iso_vg46",
     "list_pumps",
     "load_cmm",
+    "load_line",
     "load_performance_csv",
     "load_pump",
     "load_ripple_csv",
     "oil_from_spec",
+    "measured_harmonics",
     "operating_point",
     "physics_warnings",
     "read_bore_profile",
@@ -134,6 +147,7 @@ __all__ = [
     "set_si",
     "simulate",
     "simulate_figures",
+    "solve_ripple",
     "solve",
     "solve_hydraulics",
     "summarize",

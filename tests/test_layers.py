@@ -14,11 +14,11 @@ STAGES = {
     "_config": 0, "_version": 0, "cache": 0, "units": 0, "edges": 0, "exported": 0,
     "pump": 1, "fluid": 1,
     "geometry": 2, "bearings": 2,
-    "hydraulics": 3,
+    "hydraulics": 3, "line": 3,
     "mechanics": 4,
     "coupling": 5,
     "solver": 6,
-    "maps": 7, "bench": 7, "calibration": 8,
+    "maps": 7, "bench": 7, "ripple": 7, "calibration": 8,
     "plots": 9,
     "cli": 10,
 }  # fmt: skip

@@ -25,6 +25,8 @@ REQUIRED = (
     "read_bore_profile",
     "run_in",
     "load_cmm",
+    "solve_ripple",
+    "load_line",
 )
 
 

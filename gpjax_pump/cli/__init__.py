@@ -60,6 +60,7 @@ COMMANDS: tuple[str, ...] = (
     "bearing",
     "geometry",
     "simulate",
+    "ripple",
     "sweep",
     "runin",
     "bench",

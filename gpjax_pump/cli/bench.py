@@ -33,7 +33,8 @@ __all__ = ["register", "run"]
 def register(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "bench",
-        help="bench data tools: 'bench synth' writes a synthetic bench file from the model",
+        help="bench data tools: 'bench synth' writes a synthetic bench file from the model, "
+        "'bench synth-ripple' a synthetic pressure-ripple file",
         description="Test-bench data tools (formats: docs/bench-formats.md).",
     )
     sub = parser.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", required=True)
@@ -72,7 +73,103 @@ def register(subparsers) -> argparse.ArgumentParser:
     synth.add_argument("--force", action="store_true", help="overwrite FILE.csv if it exists")
     add_json_option(synth)
     synth.set_defaults(handler=run_synth)
+    _register_ripple_synth(sub)
     return parser
+
+
+def _register_ripple_synth(sub) -> None:
+    rs = sub.add_parser(
+        "synth-ripple",
+        help="write a synthetic pressure-ripple CSV from the model in a delivery line",
+        description="Solve the pressure ripple of the pump in a delivery line at one operating "
+        "point (as 'gpjax-pump ripple') and write the sensor's pressure over --revolutions "
+        "revolutions at --rate-hz as a ripple CSV with its sidecar, marked synthetic, with "
+        "Gaussian transducer noise (--noise-bar, one sigma) and a first shaft-order component "
+        "(--shaft-bar, random phase) from numpy's default_rng(SEED), as a real bench records.",
+    )
+    add_pump_argument(rs)
+    rs.add_argument("--speed-rpm", type=float, required=True, help="shaft speed [rpm]")
+    rs.add_argument(
+        "--pressure-bar", type=float, required=True, help="mean pressure at the sensor [bar]"
+    )
+    rs.add_argument("--temperature-c", type=float, default=40.0, help="oil temperature [degC]")
+    rs.add_argument("--suction-bar", type=float, default=0.0, help="suction pressure [bar]")
+    rs.add_argument("--line", metavar="FILE", default=None, help="delivery-line file or name")
+    rs.add_argument("--harmonics", type=int, default=10, help="harmonics solved (default 10)")
+    rs.add_argument("--revolutions", type=float, default=10.0, help="record length [rev]")
+    rs.add_argument("--rate-hz", type=float, default=51_200.0, help="sample rate [Hz]")
+    rs.add_argument("--noise-bar", type=float, default=0.02, help="noise, one sigma [bar]")
+    rs.add_argument("--shaft-bar", type=float, default=0.1, help="shaft order amplitude [bar]")
+    rs.add_argument("--seed", type=int, default=0, help="seed of the noise (>= 0)")
+    rs.add_argument("--out", required=True, metavar="FILE.csv", help="the file to write")
+    rs.add_argument("--force", action="store_true", help="overwrite FILE.csv if it exists")
+    add_json_option(rs)
+    rs.set_defaults(handler=run_synth_ripple)
+
+
+def run_synth_ripple(args: argparse.Namespace) -> int:
+    from .. import solver as sim
+    from ..bench.ripple_synth import synthetic_record, write_synthetic_ripple
+    from ..ripple import check_reachable, solve_ripple
+    from .ripple import MAX_HARMONICS, _line_for
+
+    checks = (
+        (args.seed >= 0, f"--seed {args.seed}: negative; allowed: an integer >= 0"),
+        (1 <= args.harmonics <= MAX_HARMONICS,
+         f"--harmonics {args.harmonics}: allowed: an integer in [1, {MAX_HARMONICS}]"),
+        (args.revolutions >= 1, f"--revolutions {args.revolutions:g}: allowed: >= 1"),
+        (args.noise_bar >= 0, f"--noise-bar {args.noise_bar:g}: allowed: >= 0"),
+        (args.shaft_bar >= 0, f"--shaft-bar {args.shaft_bar:g}: allowed: >= 0"),
+    )  # fmt: skip
+    for ok, message in checks:
+        if not ok:
+            raise UsageError(message)
+    sim.check_operating_point(args.speed_rpm, args.pressure_bar, args.suction_bar,
+                              args.temperature_c)  # fmt: skip
+    out = check_output_file("--out", args.out)
+    if out.exists() and not args.force:
+        raise UsageError(f"--out {args.out}: exists; refusing to overwrite it (use --force)")
+    line, line_source = _line_for(args, str(args.pump))
+    pump, _ = load_pump_from_args(args, echo_warnings=True)
+    f_top = args.harmonics * pump.gears.teeth * args.speed_rpm / 60.0
+    if not args.rate_hz > 2.0 * f_top:
+        raise UsageError(
+            f"--rate-hz {args.rate_hz:g}: too low for {args.harmonics} harmonics at "
+            f"{args.speed_rpm:g} rpm; allowed: > {2.0 * f_top:g} Hz (twice the highest)"
+        )
+    t0 = time.perf_counter()
+    model = sim.build_model(pump, geometry=geometry_of(args, pump), displacement_basis="eq102")
+    op = sim.operating_point(args.speed_rpm, args.pressure_bar, args.suction_bar,
+                             args.temperature_c)  # fmt: skip
+    check_reachable(model, op, line, line.sensors[0])
+    if not args.json:
+        info(f"line: {line_source}; solving the ripple ...")
+    res = solve_ripple(model, op, line, args.harmonics)
+    if not bool(res.converged):
+        info("error: the ripple solve did not converge; nothing written")
+        return 1
+    rec = synthetic_record(res, pump.gears.teeth, float(op.speed), args.revolutions,
+                           args.rate_hz, args.noise_bar, args.shaft_bar, args.seed)  # fmt: skip
+    point = {
+        "speed_rpm": args.speed_rpm,
+        "p_suction_bar": args.suction_bar,
+        "p_delivery_bar": float(res.mean_pressure) / 1e5,
+        "T_oil_degC": args.temperature_c,
+    }
+    sensor = {"line": line.name, "position_mm": line.sensors[0] * 1e3,
+              "name": line.sensor_names[0] if line.sensor_names else ""}  # fmt: skip
+    data = write_synthetic_ripple(out, rec, point, sensor)
+    payload = {
+        "file": str(out),
+        "samples": int(data.time.shape[0]),
+        "line_source": line_source,
+        "seed": args.seed,
+        "noise_bar": args.noise_bar,
+        "shaft_bar": args.shaft_bar,
+        "seconds": time.perf_counter() - t0,
+    }
+    emit(args, payload, f"wrote {out}: {data.time.shape[0]} samples, {line_source}")
+    return 0
 
 
 def run_synth(args: argparse.Namespace) -> int:
