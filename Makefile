@@ -41,8 +41,14 @@ format-check: venv
 	$(BIN)/ruff format --check .
 
 # pytest exits 5 when it collects no test; make propagates it as a failure.
+# Two processes, the test files split by name: one process holding every compiled program of
+# the suite passes the kernel's limit of memory maps (vm.max_map_count, 65530 by default), and
+# XLA then dies compiling the next one (a segfault or an abort, seen near the end of the suite).
+PYTEST_FIRST = $(sort $(wildcard tests/test_[a-h]*.py))
+PYTEST_SECOND = $(sort $(filter-out $(PYTEST_FIRST),$(wildcard tests/test_*.py)))
 pytest: venv
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(PYTEST_FIRST)
+	$(BIN)/python -m pytest $(PYTEST_SECOND)
 
 test: lint format-check pytest
 
