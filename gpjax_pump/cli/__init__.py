@@ -295,6 +295,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     restore = _catch_sigterm()
     try:
         code = handler(args)
+    except UsageExit as exc:  # a handler's check of option combinations, as argparse's own
+        if as_json:
+            _print_json_error(UsageError(exc.message), exc.usage)
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     except InputError as exc:
         if as_json:
             _print_json_error(exc)

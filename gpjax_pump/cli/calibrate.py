@@ -109,7 +109,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="with --out: overwrite the pump file and calibration.json of an earlier run",
     )
     add_json_option(parser)
-    parser.set_defaults(handler=run)
+    # The parser itself, so that option combinations argparse cannot express are its usage
+    # errors too (with the usage line, as argparse's own).
+    parser.set_defaults(handler=run, calibrate_parser=parser)
     return parser
 
 
@@ -127,12 +129,13 @@ def run(args: argparse.Namespace) -> int:
     if args.budget is not None:
         given.append("--budget")
     if given:
-        raise UsageError(f"{', '.join(given)}: allowed only with --design")
+        args.calibrate_parser.error(f"{', '.join(given)}: allowed only with --design")
     if args.bench is None or args.fit is None:
-        missing = " and ".join(
-            f for f, v in (("--bench", args.bench), ("--fit", args.fit)) if not v
+        missing = ", ".join(f for f, v in (("--bench", args.bench), ("--fit", args.fit)) if not v)
+        args.calibrate_parser.error(
+            f"the following arguments are required: {missing} (or --design to choose the "
+            "points to measure)"
         )
-        raise UsageError(f"{missing} required (or --design to choose the points to measure)")
     keys = cal.check_fit_keys(args.fit.split(","))
     bounds = cal.parse_bounds(args.bounds)
     if args.multistart < 0:
@@ -231,12 +234,14 @@ def _run_design(args: argparse.Namespace) -> int:
     from ..calibration.design import design_experiment
 
     if args.bench is not None:
-        raise UsageError("--bench: not with --design (a design chooses the points to measure)")
+        args.calibrate_parser.error(
+            "--bench: not with --design (a design chooses the points to measure)"
+        )
     missing = [f for f, _, _ in GRID_AXES if not getattr(args, f[2:].replace("-", "_"))]
     if args.budget is None:
         missing.append("--budget")
     if missing:
-        raise UsageError(f"--design needs {', '.join(missing)}")
+        args.calibrate_parser.error(f"--design needs {', '.join(missing)}")
     keys = cal.check_fit_keys((args.fit or ",".join(DESIGN_KEYS)).split(","))
     bounds = cal.parse_bounds(args.bounds)
     speeds, pressures, temps = grid_of(args)
