@@ -253,12 +253,7 @@ class RunInResult:
         for k, s in enumerate(self.steps):
             steps.append(
                 {
-                    "step": k + 1,
-                    "speed_rpm": s.step.speed_rpm,
-                    "p_delivery_bar": s.step.p_delivery_bar,
-                    "p_suction_bar": s.step.p_suction_bar,
-                    "temperature_degC": s.step.temperature_degC,
-                    "passes": s.passes,
+                    **_step_fields(k, s),
                     "pass_changes_um": [c / u.UM for c in s.changes],
                     "converged": s.converged,
                     "solve_converged": s.solve_converged,
@@ -290,15 +285,7 @@ class RunInResult:
         """One flat row a step (for a CSV)."""
         rows = []
         for k, s in enumerate(self.steps):
-            row = {
-                "step": k + 1,
-                "speed_rpm": s.step.speed_rpm,
-                "p_delivery_bar": s.step.p_delivery_bar,
-                "p_suction_bar": s.step.p_suction_bar,
-                "temperature_degC": s.step.temperature_degC,
-                "passes": s.passes,
-                "converged": s.converged,
-            }
+            row = {**_step_fields(k, s), "converged": s.converged}
             for g, name in enumerate(("driving", "driven")):
                 row[f"ecc_x_{name}_mm"] = float(s.eccentricity[g, 0]) / u.MM
                 row[f"ecc_y_{name}_mm"] = float(s.eccentricity[g, 1]) / u.MM
@@ -308,6 +295,18 @@ class RunInResult:
             row["solve_result"] = s.solve_result
             rows.append(row)
         return rows
+
+
+def _step_fields(k: int, s) -> dict:
+    """The fields of step ``k`` (a :class:`StepRecord`) its JSON and its CSV row share."""
+    return {
+        "step": k + 1,
+        "speed_rpm": s.step.speed_rpm,
+        "p_delivery_bar": s.step.p_delivery_bar,
+        "p_suction_bar": s.step.p_suction_bar,
+        "temperature_degC": s.step.temperature_degC,
+        "passes": s.passes,
+    }
 
 
 def _deg_or_none(x: float):
