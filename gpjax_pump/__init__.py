@@ -16,6 +16,8 @@ what this module lists in ``__all__``; everything else may change. In the order 
   :func:`read_bore_profile`, :func:`write_bore_profile`, :func:`with_bore_profile`; a pump file
   names one with ``housing.bore_profile_file``) and CMM measurements (:func:`load_cmm`,
   :class:`CmmMeasurement`);
+- design studies with gradients: :func:`optimise_design` (:class:`DesignResult`), or a
+  :class:`DesignProblem` evaluated and optimised step by step (:mod:`.design`);
 - pressure ripple in a delivery line: :func:`solve_ripple` (:class:`RippleResult`), lines from
   :func:`load_line` (:class:`DeliveryLine`), :func:`measured_harmonics` of a bench record;
 - figures (PNG, matplotlib's Agg backend): :func:`geometry_figures`, :func:`simulate_figures`,
@@ -50,6 +52,9 @@ from .cache import enable_compilation_cache as enable_compilation_cache
 from .calibration import CalibrationResult as CalibrationResult
 from .calibration import calibrate as calibrate
 from .coupling import PumpResult as PumpResult
+from .design import DesignProblem as DesignProblem
+from .design import DesignResult as DesignResult
+from .design import optimise_design as optimise_design
 from .edges import InputError as InputError
 from .fluid import Oil as Oil
 from .fluid import iso_vg46 as iso_vg46
@@ -102,6 +107,8 @@ __all__ = [
     "CalibrationResult",
     "CmmMeasurement",
     "DeliveryLine",
+    "DesignProblem",
+    "DesignResult",
     "Geometry",
     "InputError",
     "JournalBearing",
@@ -140,6 +147,7 @@ __all__ = [
     "load_ripple_csv",
     "oil_from_spec",
     "measured_harmonics",
+    "optimise_design",
     "operating_point",
     "physics_warnings",
     "read_bore_profile",

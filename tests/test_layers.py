@@ -18,7 +18,7 @@ STAGES = {
     "mechanics": 4,
     "coupling": 5,
     "solver": 6,
-    "maps": 7, "bench": 7, "ripple": 7, "calibration": 8,
+    "maps": 7, "bench": 7, "ripple": 7, "calibration": 8, "design": 8,
     "plots": 9,
     "cli": 10,
 }  # fmt: skip

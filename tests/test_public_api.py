@@ -27,6 +27,7 @@ REQUIRED = (
     "load_cmm",
     "solve_ripple",
     "load_line",
+    "optimise_design",
 )
 
 

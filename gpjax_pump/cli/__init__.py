@@ -65,6 +65,7 @@ COMMANDS: tuple[str, ...] = (
     "runin",
     "bench",
     "calibrate",
+    "optimise",
 )
 
 _EPILOG = (

@@ -57,13 +57,20 @@ class Geometry(eqx.Module):
         return involute.working_pressure_angle(cd, gears.module, gears.teeth, gears.pressure_angle)
 
 
-def build_geometry(pump: Pump) -> Geometry:
+def build_geometry(pump: Pump, window: tuple[int, ...] | None = None) -> Geometry:
     """Profile, tables, bores and gap factors of a pump (its time, dominated by the mesh
-    tables, is measured by ``benchmarks/geometry.py``)."""
+    tables, is measured by ``benchmarks/geometry.py``).
+
+    ``window``: as in :func:`~gpjax_pump.geometry.tables.build_tables`; needed (from
+    :func:`~gpjax_pump.geometry.tables.envelope_window`) where ``pump``'s tooth or groove
+    dimensions are traced, e.g. for a design gradient.
+    """
     setup = chambers.mesh_setup(pump)
     # The mesh tables do not see the bore: built from the pump without its profile, pumps that
     # differ only in their bore (any table length) share one compiled build.
-    tables = build_tables(with_bore_profile(pump, None, pump.housing.bore_profile_file), setup)
+    tables = build_tables(
+        with_bore_profile(pump, None, pump.housing.bore_profile_file), setup, window
+    )
     profile = setup.profile
     lateral = gaps.lateral_factors(setup.ccw.points, profile.fillet_start_left)
     drain = gaps.drain_factor(

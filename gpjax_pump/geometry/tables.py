@@ -145,14 +145,20 @@ class GeometryTables(eqx.Module):
         return vals[:, COL[name]]
 
 
-def _window_indices(pump: Pump, n: int) -> np.ndarray:
+def window_indices(pump: Pump, n: int | None = None) -> np.ndarray:
     """Grid indices where the reference chambers may meet the other gear or a groove.
+
+    Needs the pump's numbers as concrete values. A geometry built inside a trace in its design
+    keys (a gradient with respect to the profile shift or a groove width) takes its window from
+    :func:`envelope_window` of the concrete pumps it may become, so that the window (a static
+    index set: the tables' program depends on it) stays the same as the numbers move.
 
     The reference space of gear 1 is centred at pi/2 - pi/z + phi (gear 2's half a pitch later):
     it can touch the lens or a groove while its sector overlaps the angles within
     ``reach`` of the line of centres, with reach the larger of the lens corner and the grooves'
     far corner, as seen from the gear centre, plus one pitch of margin.
     """
+    n = pump.numerics.table_points if n is None else n
     z = pump.gears.teeth
     alpha = 2.0 * np.pi / z
     m = float(pump.gears.module)
@@ -172,6 +178,17 @@ def _window_indices(pump: Pump, n: int) -> np.ndarray:
     return np.nonzero(near)[0]
 
 
+def envelope_window(pumps) -> tuple[int, ...]:
+    """The union of :func:`window_indices` over concrete pumps (e.g. the corners of a design
+    space): a window that holds for every pump between them, the reach growing monotonically
+    with the tip radius and the groove widths."""
+    pumps = list(pumps)
+    idx = set()
+    for p in pumps:
+        idx.update(int(i) for i in window_indices(p))
+    return tuple(sorted(idx))
+
+
 def _lateral_masks(values, shift, far_idx):
     """Where the lateral gap between chambers i and i+1 leaks (thesis §2.6.2): only while both
     are at their largest volume, under the housing. Smoothly over the top 2 % of the volume."""
@@ -188,8 +205,15 @@ def _lateral_masks(values, shift, far_idx):
     return jnp.stack(out, axis=-1)
 
 
-def build_tables(pump: Pump, setup: ch.MeshSetup | None = None) -> GeometryTables:
-    """Build the mesh tables of a pump (jit-compiled; differentiable in its parameters)."""
+def build_tables(
+    pump: Pump, setup: ch.MeshSetup | None = None, window: tuple[int, ...] | None = None
+) -> GeometryTables:
+    """Build the mesh tables of a pump (jit-compiled; differentiable in its parameters).
+
+    ``window``: the grid indices to cut with the other gear and the grooves (default
+    :func:`window_indices` of ``pump``, which needs concrete numbers; give one, e.g. from
+    :func:`envelope_window`, to build inside a trace in the tooth or groove dimensions).
+    """
     nu = pump.numerics
     n = nu.table_points
     z = pump.gears.teeth
@@ -201,7 +225,9 @@ def build_tables(pump: Pump, setup: ch.MeshSetup | None = None) -> GeometryTable
     n_i = nu.centre_distance_nodes
     span = nu.centre_distance_span
     offsets = tuple(float(v) for v in np.linspace(-0.25 * span, span, n_i))
-    win = _window_indices(pump, n)
+    win = window_indices(pump, n) if window is None else np.asarray(window, dtype=int)
+    if win.size == 0 or win.min() < 0 or win.max() >= n:
+        raise ValueError(f"window: indices must lie in [0, {n}), got {win.size} indices")
     far = np.setdiff1d(np.arange(n), win)
     return _build(pump, setup, offsets, tuple(int(i) for i in win), tuple(int(i) for i in far))
 
