@@ -72,6 +72,13 @@ def main(argv=None) -> int:
 
     convergence_figure(res, folder / "convergence.png")
     trapped_pressure_figure(res, folder / "trapped_pressure.png")
+    out_json = folder / "optimise_grooves.json"
+
+    def save():
+        out_json.write_text(json.dumps(record, indent=2, default=float) + "\n")
+
+    save()
+    say(f"wrote {out_json}")
     if args.grid:
         k = args.grid
         merit = _Merit(prob, WEIGHTS, res.constraints, res.initial)
@@ -87,6 +94,8 @@ def main(argv=None) -> int:
                     table = res.constraint_table(ev)
                     feasible[i, j] = all(c["met"] for c in table.values())
             say(f"grid row {i + 1}/{k} ({time.perf_counter() - tg:.0f} s)")
+            record["grid_partial"] = {"rows_done": i + 1, "objective": grid.tolist()}
+            save()
         masked = np.where(feasible, grid, np.inf)
         bi, bj = np.unravel_index(np.argmin(masked), masked.shape)
         best = float(masked[bi, bj])

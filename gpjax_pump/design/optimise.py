@@ -208,7 +208,10 @@ class _Merit:
             self.limits.append((c, c.limit + base, _scale(c, initial)))
 
     def objective(self, ev: Evaluation):
+        """(F, dF/du); the gradient is None for an evaluation without tangents."""
         f = sum(w * ev.objectives[n] / self.norm[n] for n, w in self.weights.items())
+        if ev.jac is None:
+            return float(f), None
         grad = sum(
             w * ev.jac[_row_of(self.problem, n)] / self.norm[n] for n, w in self.weights.items()
         )
