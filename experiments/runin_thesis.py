@@ -5,8 +5,9 @@
 Questions:
 
 - What wear zone (deg) and maximum penetration (mm) does the run-in model give each gear of
-  ref-8.2cc (2000 rpm, 100/200/300 bar) and ref-16cc (1500 rpm, 100/220/300 bar), both at
-  40 degC, beside the thesis's model and CMM measurements (Tables 1, 3, 5, 7, 9, 11, 13, 14)?
+  ref-8.2cc-new (2000 rpm, 100/200/300 bar) and ref-16cc-new (1500 rpm, 100/220/300 bar), the
+  reference pumps as machined, both at 40 degC, beside the thesis's model and CMM measurements
+  (Tables 1, 3, 5, 7, 9, 11, 13, 14)?
   Does the driven gear wear more than the driving gear, as measured? Are the zones within the
   measured 60-90 deg and the penetrations within 0.01-0.12 mm?
 - How much does repeating each step until the bore stops changing move the result from the
@@ -17,10 +18,11 @@ Questions:
   the program compiled)?
 
 Writes ``DIR/runin_thesis.json`` and ``DIR/runin_thesis.md`` (default
-``experiments/results/``). ``--library`` also writes the run-in reference pumps
-(``gpjax_pump/pump/library/ref-*-runin.toml`` with their ``.bore.csv``: the reference pump's
-own file, comments kept, naming the worn bore) and the synthetic CMM example made from the
-8.2 cc one. Uses the CLI's persistent compilation cache.
+``experiments/results/``). ``--library`` also writes the default reference pumps,
+which are the run-in ones (``gpjax_pump/pump/library/ref-8.2cc.toml`` and ``ref-16cc.toml``
+with their ``.bore.csv``: the as-machined pump's own file ``ref-*-new.toml``, comments kept,
+renamed and naming the worn bore), and the synthetic CMM example made from the 8.2 cc one.
+Uses the CLI's persistent compilation cache.
 """
 
 from __future__ import annotations
@@ -41,14 +43,15 @@ from gpjax_pump.pump.bore import write_bore_profile
 from gpjax_pump.pump.loader import pump_path
 
 RESULTS = Path(__file__).resolve().parent / "results"
-LIBRARY = pump_path("ref-8.2cc").parent
-PUMPS = ("ref-8.2cc", "ref-16cc")
+LIBRARY = pump_path("ref-8.2cc-new").parent
+# The as-machined pumps run in, and the default pumps (the run-in ones) that --library writes.
+PUMPS = {"ref-8.2cc-new": "ref-8.2cc", "ref-16cc-new": "ref-16cc"}
 POINTS = [(1000.0, 250.0, 30.0), (2000.0, 150.0, 40.0)]
 
 # Thesis §7, per sample (No.1-3) and path (Exp 1-3): wear zone extension (deg) and maximum
 # penetration (mm), driving then driven; the model's column last (Tables 1, 3, 5, 7, 9, 11).
 THESIS = {
-    "ref-8.2cc": {
+    "ref-8.2cc-new": {
         "measured": {
             "driving": {
                 "zone": [70, 66, 67, 65, 65, 67, 69, 70, 70],
@@ -67,7 +70,7 @@ THESIS = {
         "table13": {"driving": (67.7, 0.061), "driven": (77.3, 0.066)},
         "table14": {"driving": (81.8, 0.037), "driven": (83.5, 0.037)},
     },
-    "ref-16cc": {
+    "ref-16cc-new": {
         "measured": {
             "driving": {
                 "zone": [75, 75, 75, 69, 69, 69, 68, 70, 69],
@@ -109,8 +112,9 @@ def _gears(res):
 
 
 def _library(name, res):
-    """The run-in reference pump: the reference file, comments kept, naming the worn bore."""
-    new = f"{name}-runin"
+    """The run-in reference pump: the as-machined file ``name`` (``ref-*-new``), comments kept,
+    renamed to the default pump ``PUMPS[name]`` and naming the worn bore."""
+    new = PUMPS[name]
     csv_name = f"{new}.bore.csv"
     steps = ", ".join(f"{s.step.p_delivery_bar:g}" for s in res.steps)
     speed = res.steps[0].step.speed_rpm
@@ -118,28 +122,31 @@ def _library(name, res):
         res.final,
         LIBRARY / csv_name,
         header=(
-            f"Bore profile of {new}: the housing of {name} after the thesis's run-in\n"
-            f"({speed:g} rpm, {steps} bar, 40 degC), by the run-in model (gpjax_pump.run_in,\n"
+            f"Bore profile of {new}: the housing of {name} (as machined) after the thesis's\n"
+            f"run-in ({speed:g} rpm, {steps} bar, 40 degC), by the run-in model "
+            "(gpjax_pump.run_in,\n"
             "experiments/runin_thesis.py --library). OURS: a model result, not a measurement.\n"
             "theta = 0 where the housing starts on the suction side, in each gear's sense of\n"
             "rotation."
         ),
     )
     text = pump_path(name).read_text(encoding="utf-8")
-    text = text.replace(f'name = "{name}"', f'name = "{new}"', 1)
+    # The as-machined file's own header, before the description of the pump, is replaced.
+    body = text[text.index("# The reference pump: ") :]
+    text = body.replace(f'name = "{name}"', f'name = "{new}"', 1)
     old_desc = next(line for line in text.splitlines() if line.startswith("description = "))
-    desc = json.loads(old_desc.split("=", 1)[1].strip())
-    text = text.replace(
-        old_desc, "description = " + json.dumps(desc + ", run in (thesis schedule)"), 1
-    )
+    desc = json.loads(old_desc.split("=", 1)[1].strip()).split(", as machined")[0]
+    desc += f", run in from {name} ({speed:g} rpm, {steps} bar, 40 degC; thesis schedule)"
+    text = text.replace(old_desc, "description = " + json.dumps(desc), 1)
     head = (
-        f"# Reference pump {new}: {name} as a bench sees it, after running in.\n"
+        f"# Reference pump {new}: the default reference pump, as a bench sees it: run in.\n"
         "#\n"
-        f"# The same pump as {name} (every value below is its own), with the housing worn by\n"
-        f"# the thesis's run-in ({speed:g} rpm, {steps} bar, 40 degC; thesis §5, §7) as the\n"
-        f"# run-in model computes it: {csv_name} (written by\n"
-        "# experiments/runin_thesis.py --library). tip_clearance_mm stays the clearance of the\n"
-        "# housing as machined, the reference of the wear.\n"
+        f"# The pump {name} (every value below is its own), with the housing worn by the\n"
+        f"# thesis's run-in ({speed:g} rpm, {steps} bar, 40 degC; thesis §5, §7) as the run-in\n"
+        f"# model computes it: {csv_name}, written with this file from {name}.toml\n"
+        "# by experiments/runin_thesis.py --library. tip_clearance_mm stays the clearance of the\n"
+        "# housing as machined, the reference of the wear; with the profile it no longer sets\n"
+        "# the bore.\n"
         "#\n"
     )
     text = head + text
@@ -180,10 +187,10 @@ def main() -> None:
         worn = repeated.pump
         if args.library:
             worn = gp.load_pump(_library(name, repeated))
-            if name == "ref-8.2cc":
+            if name == "ref-8.2cc-new":
                 header = (
-                    "SYNTHETIC CMM example (not a measurement): the bore of ref-8.2cc-runin as\n"
-                    "a CMM would record it. Made by experiments/runin_thesis.py --library with\n"
+                    "SYNTHETIC CMM example (not a measurement): the bore of ref-8.2cc (run in)\n"
+                    "as a CMM would record it. Made by experiments/runin_thesis.py --library with\n"
                     "gpjax_pump.bench.cmm.cmm_text: per side two reference circles (ref_A,\n"
                     "ref_B: the bore as machined, in zones the gears never touch) and three\n"
                     "paths L1-L3 of the worn profile, about an axis through (0.25, -0.4) mm at\n"

@@ -20,10 +20,12 @@ from gpjax_pump.pump.loader import load_pump
 # GPJAX_PUMP_NO_CACHE=1 runs everything cold. Results do not depend on it.
 enable_compilation_cache(cache_dir().parent / "jax-tests")
 
-REFERENCE_PUMPS = ("ref-8.2cc", "ref-16cc")
+# The defaults are the run-in pumps (bore profiles); the -new ones are the same pumps as
+# machined (circular bores), for the tests about a new pump.
+REFERENCE_PUMPS = ("ref-8.2cc", "ref-16cc", "ref-8.2cc-new", "ref-16cc-new")
 
 
 @pytest.fixture(scope="session")
 def reference_pumps():
-    """``{name: Pump}`` for the two named reference pumps, loaded once."""
+    """``{name: Pump}`` for the named reference pumps, run in and as machined, loaded once."""
     return {name: load_pump(name) for name in REFERENCE_PUMPS}

@@ -21,9 +21,12 @@ from gpjax_pump.cli import main
 from gpjax_pump.geometry import gaps, store, wear
 from gpjax_pump.pump.bore import BoreProfile, ProfileFileError, bore_profile_text
 from gpjax_pump.pump.loader import dump_pump, export_pump, load_pump, pump_path
+from gpjax_pump.pump.model import to_values
 from gpjax_pump.pump.validation import tip_radius_of, wall_arc
 
-REF = "ref-8.2cc"
+# The pump as machined (circular bores): what these tests wear, tabulate and measure. The
+# default ref-8.2cc is the same pump run in (its shipped profile is checked below).
+REF = "ref-8.2cc-new"
 LIBRARY = pump_path(REF).parent
 
 
@@ -271,22 +274,34 @@ def test_bad_profile_files_are_refused_naming_file_row_and_column(tmp_path, arc,
             assert first.column is not None or "cells" in line, (kind, line)
 
 
-def test_a_missing_profile_file_is_named(tmp_path):
+def test_a_missing_profile_file_is_named(tmp_path, capsys):
     path = _pump_with_profile(tmp_path, "x")
     (tmp_path / "bore.csv").unlink()
     with pytest.raises(ProfileFileError, match="bore.csv: no such file"):
         load_pump(path)
+    # A command says so as bad input (exit 2), under --json in one error object.
+    code = main(["check", str(path), "--json"])
+    problem = json.loads(capsys.readouterr().out)["error"]["problems"][0]
+    assert code == 2 and problem["key"] == "housing.bore_profile_file"
+    assert "bore.csv: no such file" in problem["message"]
 
 
 # --- the shipped run-in pumps -------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["ref-8.2cc-runin", "ref-16cc-runin"])
-def test_the_run_in_reference_pumps_load_and_export_with_their_profile(tmp_path, name):
+@pytest.mark.parametrize("name", ["ref-8.2cc", "ref-16cc"])
+def test_the_default_reference_pumps_are_run_in_and_export_with_their_profile(tmp_path, name):
+    """The defaults are the as-machined ``-new`` pumps with a run-in bore: every other value is
+    the same, the file names its bore and says where it came from."""
     pump = load_pump(name)
-    base = load_pump(name.removesuffix("-runin"))
+    base = load_pump(f"{name}-new")
+    assert base.housing.bore_profile is None and base.housing.bore_profile_file == ""
     profile = pump.housing.bore_profile
-    assert profile is not None
+    assert profile is not None and pump.housing.bore_profile_file == f"{name}.bore.csv"
+    assert f"run in from {name}-new" in pump.description
+    same = {"pump.name", "pump.description", "housing.bore_profile_file"}
+    a, b = to_values(pump), to_values(base)
+    assert a.keys() == b.keys() and {k for k in a if a[k] != b[k]} == same
     big = tip_radius_of(base) + float(base.housing.tip_clearance)
     assert float(np.min(profile.radius)) == pytest.approx(big, abs=1e-10)
     assert 0.01 * u.MM < float(np.max(profile.radius)) - big < 0.12 * u.MM
@@ -324,7 +339,7 @@ def test_the_shipped_synthetic_cmm_example_is_what_its_header_says(pump):
     text = path.read_text(encoding="utf-8")
     assert text.startswith("# SYNTHETIC")
     m = load_cmm(path, pump)
-    profile = load_pump("ref-8.2cc-runin").housing.bore_profile
+    profile = load_pump("ref-8.2cc").housing.bore_profile
     back = m.bore_profile(pump)
     np.testing.assert_allclose(back.radius, profile.radius, atol=2e-4 * u.MM)
 

@@ -119,11 +119,12 @@ def standard_overrides(ref) -> dict:
 
 @pytest.fixture(scope="module")
 def pumps(reference_pumps):
+    # From the pump as machined: the run-in bore table of ref-8.2cc fits its own teeth only.
     standard, warnings = load_pump_with_warnings(
-        "ref-8.2cc", standard_overrides(reference_pumps["ref-8.2cc"])
+        "ref-8.2cc-new", standard_overrides(reference_pumps["ref-8.2cc"])
     )
     assert warnings == []
-    return {**reference_pumps, STANDARD: standard}
+    return {**{name: reference_pumps[name] for name in PUMPS[:2]}, STANDARD: standard}
 
 
 @pytest.fixture(scope="module")

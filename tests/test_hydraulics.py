@@ -18,6 +18,7 @@ from _shared import built_geometry, ideal_hydraulics
 import gpjax_pump.cli as cli
 from gpjax_pump import solver as sim
 from gpjax_pump import units as u
+from gpjax_pump.geometry import gaps
 from gpjax_pump.hydraulics import integrate as ig
 from gpjax_pump.hydraulics import model as hm
 from gpjax_pump.hydraulics import steady as st
@@ -31,6 +32,12 @@ from gpjax_pump.pump.loader import load_pump
 def model(reference_pumps):
     pump = reference_pumps["ref-8.2cc"]
     return sim.build_model(pump, geometry=built_geometry(pump))
+
+
+def _geometry_with_bores_of(model, pump):
+    """``model``'s geometry with the bores of ``pump`` (for ref-8.2cc-new, circular): the
+    tables do not see the bore, and the hydraulics built on it share the compiled solve."""
+    return eqx.tree_at(lambda g: g.bores, model.geometry, gaps.bores(pump, model.geometry.r_a))
 
 
 def _point(n, p, t=40.0, s=0.0):
@@ -301,9 +308,13 @@ def test_trapped_peak_stays_below_the_state_bound(model):
 def test_unconverged_point_is_flagged_not_nan(model):
     """Formulation 2 with c_q,max = 0.1 seals the trapped half-volumes so well that their
     pressure runs away past every bound (thousands of bar): the solve cannot converge, and the
-    result says so with finite numbers, never a NaN flagged as good."""
-    pump = load_pump("ref-8.2cc", ["leakage.flank.formulation=2", "leakage.flank.cq_max=0.1"])
-    m = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(pump, model.geometry))
+    result says so with finite numbers, never a NaN flagged as good. The pump as machined:
+    at the bushing micromotion its tips seal the tooth spaces on the bore (the run-in bore
+    lets enough out for this point to converge)."""
+    sets = ["leakage.flank.formulation=2", "leakage.flank.cq_max=0.1"]
+    pump = load_pump("ref-8.2cc-new", sets)
+    geometry = _geometry_with_bores_of(model, pump)
+    m = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(pump, geometry))
     res = sim.solve_hydraulics(m, _point(2000.0, 150.0))
     out = to_engineering(res)
     assert not bool(res.converged)
@@ -348,22 +359,34 @@ def test_simulate_command_rejects_bad_point_with_exit_2(capsys, tmp_path):
 # --- gradients ---------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize(
+    ("name", "rel_step"),
+    [
+        ("ref-8.2cc-new", 0.02),
+        # The run-in pump at the bushing micromotion (its tips off the worn wall, leaking four
+        # times as much) bends within 0.5 % of h_lat: a 2 % step is 0.37 % off the tangent,
+        # 0.1 % is 1e-4 off, 0.02 % 4e-6 (the differences converge to it).
+        ("ref-8.2cc", 0.001),
+    ],
+)
 def test_flow_gradient_through_the_periodic_solve_matches_finite_differences(
-    model, reference_pumps
+    model, reference_pumps, name, rel_step
 ):
     """d(flow)/d(h_lat) by forward mode through the steady state (its tangent from the implicit
-    function theorem, not from unrolled Newton iterations) against central differences."""
-    pump = reference_pumps["ref-8.2cc"]
+    function theorem, not from unrolled Newton iterations) against central differences, on the
+    pump as machined and on the default (run-in) one."""
+    pump = reference_pumps[name]
+    geometry = _geometry_with_bores_of(model, pump)
     h0 = float(pump.lateral_gap.height)
     op = _point(2000.0, 150.0)
 
     def flow_of(h):
         p2 = eqx.tree_at(lambda p: p.lateral_gap.height, pump, h)
-        m2 = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(p2, model.geometry))
+        m2 = eqx.tree_at(lambda m: m.hydraulics, model, hm.hydraulics(p2, geometry))
         return sim.solve_hydraulics(m2, op).flow
 
     _, tangent = jax.jvp(flow_of, (jnp.asarray(h0),), (jnp.asarray(1.0),))
-    d = 0.02 * h0
+    d = rel_step * h0
     fd = (float(flow_of(jnp.asarray(h0 + d))) - float(flow_of(jnp.asarray(h0 - d)))) / (2.0 * d)
     assert float(tangent) < 0.0  # a wider gap leaks more
     assert abs(float(tangent) / fd - 1.0) < 2e-3

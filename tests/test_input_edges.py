@@ -1,5 +1,7 @@
 """Bad input at the edges is refused as an input error (exit 2) before any work starts."""
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -29,6 +31,9 @@ def test_pump_file_with_a_byte_order_mark_loads(tmp_path):
     text = pump_path("ref-8.2cc").read_text(encoding="utf-8")
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
+    # The default pump is run in: its bore profile goes beside the copy.
+    profile = load_pump("ref-8.2cc").housing.bore_profile_file
+    shutil.copy(pump_path("ref-8.2cc").parent / profile, tmp_path / profile)
     assert load_pump(path).name == load_pump("ref-8.2cc").name
 
 

@@ -9,6 +9,7 @@ checked against single points in tests/test_sweep.py.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 from contextlib import redirect_stdout
@@ -25,11 +26,12 @@ from gpjax_pump import bearings as jb
 from gpjax_pump import coupling as cp
 from gpjax_pump import solver as sim
 from gpjax_pump import units as u
+from gpjax_pump.bench.runin import on_bore
 from gpjax_pump.geometry import build as geometry_build
 from gpjax_pump.geometry import chambers as ch
 from gpjax_pump.hydraulics.model import bushing_micromotion, hydraulics
 from gpjax_pump.mechanics import balance as mb
-from gpjax_pump.pump.model import get_si, set_si
+from gpjax_pump.pump.model import anonymous, get_si, set_si, with_bore_profile
 
 GRID = [  # (rpm, bar, degC)
     (1000.0, 150.0, 40.0),
@@ -316,40 +318,104 @@ def test_simulate_command_json(model, monkeypatch, tmp_path):
     assert len(out["files"]) == 5 and len(list((tmp_path / "figs").glob("*.png"))) == 5
 
 
+EMPIRICAL = ("mechanics.coulomb_torque_Nm", "mechanics.pressure_friction_coeff")
+TANGENT_KEYS = (
+    "lateral_gap.height_mm",
+    "bearings.radial_clearance_mm",
+    *EMPIRICAL,
+    "housing.tip_clearance_mm",
+)
+# The eccentricity fixed point, for the finite differences, converged to 1e-4 um (the pump's
+# own 0.01 um would be a third of the journals' move under the smallest step below).
+FD_COUPLING_TOL = 1e-10  # m
+
+
+def _converged_tightly(model):
+    """The model, its pump anonymous, its eccentricity fixed point converged to
+    FD_COUPLING_TOL."""
+    options = dataclasses.replace(model.coupling_options, tol=FD_COUPLING_TOL)
+    model = dataclasses.replace(model, coupling_options=options)
+    return eqx.tree_at(lambda m: m.pump, model, anonymous(model.pump))
+
+
 @pytest.fixture(scope="module")
-def tangent(model):
+def fd_models(model, reference_pumps):
+    """The default pump (run in: its bore a table) and the same pump as machined, its circular
+    bore as a constant table on the same grid (the circle to 1e-12, tests/test_bore_profile.py),
+    both converged tightly: one model structure, so that one compiled tangent serves both. The
+    as-machined model keeps the run-in one's displacement basis (a constant of both the
+    derivatives and the differences)."""
+    new = reference_pumps["ref-8.2cc-new"]
+    assert new.housing.bore_profile is None
+    profile = model.pump.housing.bore_profile
+    circle = float(model.geometry.r_a) + float(new.housing.tip_clearance)
+    circular = on_bore(model, profile.theta, jnp.full_like(profile.radius, circle))
+    circular = eqx.tree_at(
+        lambda m: m.pump, circular, with_bore_profile(new, circular.pump.housing.bore_profile)
+    )
+    return {"run-in": _converged_tightly(model), "circular": _converged_tightly(circular)}
+
+
+@pytest.fixture(scope="module")
+def tangent():
+    """(torque, eta_vol, result code) at 2000 rpm, 150 bar, 40 degC and their forward-mode
+    derivative along ``t`` in TANGENT_KEYS (SI values ``x``), for a model passed in."""
     op = sim.operating_point(2000.0, 150.0, 0.0, 40.0)
 
-    def outputs(*x):
+    def outputs(model, x):
         pump = model.pump
         for k, v in zip(TANGENT_KEYS, x, strict=True):
             pump = set_si(pump, k, v)
         res = sim.solve(eqx.tree_at(lambda m: m.pump, model, pump), op)
-        return jnp.stack([res.torque, res.volumetric_efficiency])
+        return jnp.stack([res.torque, res.volumetric_efficiency, res.result.astype(jnp.float64)])
 
-    return jax.jit(lambda x, t: jax.jvp(outputs, tuple(x), tuple(t)))
-
-
-EMPIRICAL = ("mechanics.coulomb_torque_Nm", "mechanics.pressure_friction_coeff")
-TANGENT_KEYS = ("lateral_gap.height_mm", "bearings.radial_clearance_mm", *EMPIRICAL)
+    return eqx.filter_jit(lambda model, x, t: jax.jvp(lambda y: outputs(model, y), (x,), (t,)))
 
 
-@pytest.mark.parametrize("which", ["lateral_gap.height_mm", "bearings.radial_clearance_mm"])
-def test_gradients_through_the_coupled_solve_match_finite_differences(model, tangent, which):
+def _x0(model):
+    return jnp.asarray([get_si(model.pump, k) for k in TANGENT_KEYS])
+
+
+def _unit(key):
+    return jnp.zeros(len(TANGENT_KEYS)).at[TANGENT_KEYS.index(key)].set(1.0)
+
+
+@pytest.mark.parametrize(
+    ("bore", "which", "rel_step"),
+    [
+        ("circular", "lateral_gap.height_mm", 0.02),
+        ("circular", "bearings.radial_clearance_mm", 0.02),
+        ("run-in", "lateral_gap.height_mm", 0.02),
+        # On the run-in bore the tips ride within 1.5 um of their wear track over most of the
+        # worn arc, where the tip gaps close (leakage.tip.closed_below_um: closed below 0.5 um, open
+        # above 1.5 um) and the tip shear meets its floor: torque and eta_vol bend over a
+        # journal move of some 0.3 um, 1 % of the bearing clearance. A 2 % step (0.7 um) gives
+        # the chord across that bend (29 120 N m/m and 455 /m against the derivatives' 45 929
+        # and 893); 0.1 % (0.035 um) gives them to 0.8 % and 1.4 %.
+        ("run-in", "bearings.radial_clearance_mm", 0.001),
+    ],
+)
+def test_gradients_through_the_coupled_solve_match_finite_differences(
+    fd_models, tangent, bore, which, rel_step
+):
     """d(torque)/d(theta) and d(eta_vol)/d(theta) by forward mode (implicit differentiation of
-    the eccentricity fixed point and of the periodic orbit) against central differences."""
-    keys = list(TANGENT_KEYS)
-    x0 = jnp.asarray([get_si(model.pump, k) for k in keys])
-    j = keys.index(which)
-    t = jnp.zeros(len(keys)).at[j].set(1.0)
-    _, d = tangent(x0, t)
-    step = 0.02 * float(x0[j])
-    plus, _ = tangent(x0.at[j].add(step), t)
-    minus, _ = tangent(x0.at[j].add(-step), t)
-    fd = (np.asarray(plus) - np.asarray(minus)) / (2.0 * step)
-    np.testing.assert_allclose(np.asarray(d), fd, rtol=2e-2)
+    the eccentricity fixed point and of the periodic orbit) against central differences, on the
+    as-machined (circular) bore and on the default pump's run-in bore."""
+    model = fd_models[bore]
+    x0, t = _x0(model), _unit(which)
+    value, d = tangent(model, x0, t)
+    step = rel_step * float(x0[TANGENT_KEYS.index(which)])
+    plus, _ = tangent(model, x0 + step * t, t)
+    minus, _ = tangent(model, x0 - step * t, t)
+    assert float(value[2]) == float(plus[2]) == float(minus[2]) == 0.0  # converged
+    fd = (np.asarray(plus[:2]) - np.asarray(minus[:2])) / (2.0 * step)
+    np.testing.assert_allclose(np.asarray(d[:2]), fd, rtol=2e-2)
     if which == "lateral_gap.height_mm":
         assert float(d[1]) < 0.0  # a wider lateral gap leaks more
+    if bore == "run-in" and which == "bearings.radial_clearance_mm":
+        # With a bore profile the clearance as machined sets nothing (the table is the bore).
+        _, d_tip = tangent(model, x0, _unit("housing.tip_clearance_mm"))
+        assert np.all(np.asarray(d_tip) == 0.0)
 
 
 def test_bearing_closed_form_through_the_pump_balance(batch, model):
@@ -394,18 +460,21 @@ def test_empirical_friction_adds_its_closed_form_and_nothing_else(model):
     assert float(more.hydromechanical_efficiency) < float(base.hydromechanical_efficiency)
 
 
-def test_empirical_friction_gradients_match_finite_differences(model, tangent):
+def test_empirical_friction_gradients_match_finite_differences(fd_models, tangent):
     """d(torque)/d(T_c) = 1 and d(torque)/d(C_f) = V_d dp / (2 pi) through the coupled solve's
     implicit tangent, against central differences of the solve (the terms are linear in
     their coefficients, so the differences are exact up to rounding), and eta_vol unmoved."""
-    x0 = jnp.asarray([get_si(model.pump, k) for k in TANGENT_KEYS]).at[2:].set([0.5, 0.02])
-    for j, step in ((2, 0.05), (3, 0.002)):
-        t = jnp.zeros(4).at[j].set(1.0)
-        _, d = tangent(x0, t)
-        plus, _ = tangent(x0.at[j].add(step), t)
-        minus, _ = tangent(x0.at[j].add(-step), t)
+    model = fd_models["run-in"]
+    x0 = _x0(model)
+    x0 = x0.at[TANGENT_KEYS.index(EMPIRICAL[0])].set(0.5)
+    x0 = x0.at[TANGENT_KEYS.index(EMPIRICAL[1])].set(0.02)
+    for key, step in zip(EMPIRICAL, (0.05, 0.002), strict=True):
+        t = _unit(key)
+        _, d = tangent(model, x0, t)
+        plus, _ = tangent(model, x0 + step * t, t)
+        minus, _ = tangent(model, x0 - step * t, t)
         fd = (float(plus[0]) - float(minus[0])) / (2.0 * step)
-        assert float(d[0]) == pytest.approx(fd, rel=1e-6), TANGENT_KEYS[j]
+        assert float(d[0]) == pytest.approx(fd, rel=1e-6), key
         assert float(d[1]) == 0.0
-    _, d = tangent(x0, jnp.zeros(4).at[2].set(1.0))
+    _, d = tangent(model, x0, _unit(EMPIRICAL[0]))
     assert float(d[0]) == pytest.approx(1.0, rel=1e-9)

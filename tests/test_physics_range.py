@@ -49,6 +49,13 @@ def model(reference_pumps):
 
 
 @pytest.fixture(scope="module")
+def new_model(reference_pumps):
+    """The same pump as machined (circular bores), on Eq. 102's basis (no solve to build)."""
+    pump = reference_pumps["ref-8.2cc-new"]
+    return sim.build_model(pump, geometry=built_geometry(pump), displacement_basis="eq102")
+
+
+@pytest.fixture(scope="module")
 def results(model):
     return [sim.solve(model, sim.operating_point(n, p, 0.0, t)) for n, p, t in POINTS]
 
@@ -233,13 +240,19 @@ def test_the_deficit_breakdown_adds_up(values):
         }, point
 
 
-def test_the_deficit_is_mostly_pressure_driven(values):
-    """Pressure drives leakage: at 3500 rpm the deficit at 50 bar is far above the one at 1 bar,
-    and the flank and the drain, both pressure-driven, grow with it."""
-    hi, lo = values[0], values[1]
-    assert hi["flow_deficit_lpm"] > lo["flow_deficit_lpm"] + 0.3
-    for part in ("flank", "drain"):
-        assert hi["flow_deficit_breakdown_lpm"][part] > lo["flow_deficit_breakdown_lpm"][part]
+def test_the_deficit_is_mostly_pressure_driven(values, new_model):
+    """Pressure drives leakage: at 3500 rpm the deficit at 50 bar is above the one at 1 bar,
+    and the flank and the drain, both pressure-driven, grow with it. In the pump as machined,
+    whose tips touch the bore even at 1 bar, it is far above; the run-in bore lets the tips
+    leak at 1 bar (0.2 L/min), where the gears are not pushed onto their wear track."""
+    new = [
+        sim.to_engineering(sim.solve(new_model, sim.operating_point(n, p, 0.0, t)))
+        for n, p, t in POINTS[:2]
+    ]
+    for (hi, lo), margin in (((values[0], values[1]), 0.1), ((new[0], new[1]), 0.3)):
+        assert hi["flow_deficit_lpm"] > lo["flow_deficit_lpm"] + margin
+        for part in ("flank", "drain"):
+            assert hi["flow_deficit_breakdown_lpm"][part] > lo["flow_deficit_breakdown_lpm"][part]
 
 
 # --- 5. tip contact ----------------------------------------------------------------------------
@@ -276,23 +289,30 @@ def test_a_tip_inside_its_bore_is_unchanged_by_the_contact_treatment():
     assert float(depth) == 0.0 and float(extent) == 0.0
 
 
-def test_tip_interference_is_reported_per_gear(values):
+def test_tip_interference_is_reported_per_gear(values, new_model, reference_pumps):
     for v in values:
         for gear in ("driving", "driven"):
             t = v["tip_interference"][gear]
             assert t["depth_um"] >= 0.0 and 0.0 <= t["extent_deg"] < 360.0
-    # ref-8.2cc at 2000 rpm and 150 bar: the gears sit ~72 um toward suction in a 35 um
-    # clearance, so both interfere by about the difference.
-    t = values[3]["tip_interference"]
+    # 2000 rpm and 150 bar: the gears sit ~72 um toward suction in a 35 um clearance, so both
+    # tips of the pump as machined interfere by about the difference; the default pump's
+    # bore is worn to them (run in), and they stay within the closing threshold of it.
+    new = sim.to_engineering(sim.solve(new_model, sim.operating_point(2000.0, 150.0, 0.0, 40.0)))
+    t = new["tip_interference"]
     assert 20.0 < t["driving"]["depth_um"] < 45.0 and 20.0 < t["driven"]["depth_um"] < 45.0
+    closed_um = float(reference_pumps["ref-8.2cc"].leakage.tip.closed_below) / u.UM
+    t = values[3]["tip_interference"]
+    assert max(t["driving"]["depth_um"], t["driven"]["depth_um"]) < closed_um
+    assert sim.physics_warnings(values[3], closed_um) == []
 
 
-@pytest.mark.parametrize("name", ["ref-8.2cc", "ref-16cc"])
+@pytest.mark.parametrize("name", ["ref-8.2cc-new", "ref-16cc-new"])
 def test_more_tip_clearance_less_flow(reference_pumps, name):
     """With the gears where the coupled solve puts them, a wider bore opens the tips that the
     contact closed, and the flow falls. (Solved coupled, the wider bore also moves the gears:
     their pressure forces turn, the centre distance shrinks and the flank leakage with it,
-    which outweighs the tips; that is the bearings' answer, not the tip gaps'.)"""
+    which outweighs the tips; that is the bearings' answer, not the tip gaps'.) The pumps as
+    machined: with a bore profile, as the default pumps have, the clearance sets no bore."""
     pump = reference_pumps[name]
     op = sim.operating_point(2000.0, 150.0, 0.0, 40.0)
     c0 = float(get_si(pump, "housing.tip_clearance_mm"))

@@ -2,6 +2,7 @@
 
 import math
 import os
+import shutil
 import string
 import tempfile
 import tomllib
@@ -34,6 +35,7 @@ from gpjax_pump.pump.model import get_value, to_values
 from gpjax_pump.pump.validation import summarize, validate
 
 REF = "ref-8.2cc"
+NEW = "ref-8.2cc-new"  # the default pump as machined: circular bores, no profile file
 
 
 def ref_table(name: str = REF) -> dict:
@@ -478,7 +480,11 @@ def test_export_writes_an_editable_copy(tmp_path):
     target.write_text("edited", encoding="utf-8")
     export_pump(REF, target, overwrite=True)
     assert "[gears]" in target.read_text(encoding="utf-8")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.toml"]  # no temp files left
+    # The default pump is run in: its bore profile goes beside the copy, which names it; no
+    # temporary files are left.
+    profile = load_pump(REF).housing.bore_profile_file
+    assert profile == f"{REF}.bore.csv"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.toml", profile]
 
 
 def test_export_unknown_name(tmp_path):
@@ -512,7 +518,9 @@ def test_validate_rejects_non_finite_and_out_of_range_values_built_in_code(refer
 
 
 def test_dump_refuses_invalid_pump_and_writes_nothing(tmp_path, reference_pumps):
-    pump = reference_pumps[REF]
+    # The pump as machined: on the run-in one the bore table, then below the longer teeth's
+    # tip radius, is refused first.
+    pump = reference_pumps[NEW]
     bad = eqx.tree_at(lambda p: p.gears.profile_shift, pump, jnp.asarray(0.9))
     target = tmp_path / "bad.toml"
     with pytest.raises(PumpFileError, match="gears.profile_shift"):
@@ -561,6 +569,8 @@ def _to_toml(flat: dict) -> str:
 
 
 _REF_FLAT = {k: v for k, v in to_values(load_pump(REF)).items()}
+# The default pump's bore profile, copied beside each edited file that names it.
+_REF_PROFILE = pump_path(REF).parent / _REF_FLAT["housing.bore_profile_file"]
 
 
 @settings(
@@ -583,11 +593,13 @@ def test_random_edits_load_or_raise_pump_file_error(edits):
         path = os.path.join(folder, "random.toml")
         with open(path, "w", encoding="utf-8") as f:
             f.write(_to_toml(flat))
+        shutil.copy(_REF_PROFILE, folder)
         try:
             pump, found = load_pump_with_warnings(path)
         except PumpFileError as err:
             assert str(err)
-            assert all(p.line() for p in err.problems)
+            # one_line(): a bore-profile problem's ``line`` attribute is its file's line number.
+            assert all(p.one_line() for p in err.problems)
         else:
             assert all(isinstance(w, str) for w in found)
             assert pump.gears.teeth >= 6

@@ -1,6 +1,7 @@
 """The run-in model: each step's bore contains the last, a repeated step changes nothing beyond
 its tolerance, a uniformly larger bore is a larger tip clearance, and the command writes a pump
-every command accepts. One compiled solve (ref-8.2cc on a bore table) serves every test."""
+every command accepts. One compiled solve (ref-8.2cc-new, the default pump as machined, on a
+bore table) serves every test."""
 
 import json
 import math
@@ -20,7 +21,7 @@ from gpjax_pump.geometry import gaps
 from gpjax_pump.pump.bore import BoreProfile
 from gpjax_pump.pump.validation import tip_radius_of
 
-REF = "ref-8.2cc"
+REF = "ref-8.2cc-new"  # a new pump: circular bores, worn here
 
 
 @pytest.fixture(scope="module")
@@ -145,3 +146,15 @@ def test_simulate_solves_the_worn_pump_and_its_tips_stay_inside_the_worn_bore(ge
     # What the last pass may leave (its tolerance), and the spline's rounding of the corners.
     beyond = max(t["depth_um"] for t in v["tip_interference"].values())
     assert beyond < two_steps.tol / u.UM + 0.05
+
+
+def test_the_default_pump_is_the_thesis_run_in_of_the_new_one(pump, geometry):
+    """ref-8.2cc as shipped is ref-8.2cc-new run in with the thesis's schedule (2000 rpm, 100,
+    200, 300 bar, 40 degC; experiments/runin_thesis.py --library wrote it): the same bore to
+    the solves' placement of the gears (numerics.coupling_tol_um)."""
+    res = run_in(pump, gp.thesis_schedule(pump), geometry=geometry)
+    assert res.converged
+    shipped = gp.load_pump("ref-8.2cc").housing.bore_profile
+    np.testing.assert_allclose(shipped.theta, res.final.theta, atol=1e-8)
+    tol = float(pump.numerics.coupling_tol)
+    np.testing.assert_allclose(shipped.radius, res.final.radius, rtol=0.0, atol=tol)

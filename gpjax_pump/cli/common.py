@@ -389,7 +389,8 @@ def _problem(p: InputError) -> dict:
             "value": to_jsonable(p.value) if not isinstance(p.value, dict) else None,
             "allowed": p.allowed,
             "source": p.source,
-            "message": p.line(),
+            # one_line(), not line(): a bore-profile problem's ``line`` is its file's line number.
+            "message": p.one_line(),
         }
     where = {}
     for field in ("path", "row", "column"):  # a bench file's location, where there is one
