@@ -16,6 +16,8 @@ shared by several commands is defined once, with one spelling, default and help 
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
 import math
 import sys
@@ -372,6 +374,16 @@ def emit(args: argparse.Namespace, payload: Mapping, human: str | Callable[[], s
         text = human() if callable(human) else human
         sys.stdout.write(text.rstrip("\n") + "\n")
     sys.stdout.flush()
+
+
+def csv_text(rows: Sequence[Mapping]) -> str:
+    """Rows of one shape as CSV text: a header from the first row's keys, floats to 9 digits."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return buffer.getvalue()
 
 
 def write_json(path, payload: Mapping, *, indent: int | None = 2) -> Path:

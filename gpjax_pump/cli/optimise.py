@@ -28,10 +28,10 @@ from .common import (
     add_json_option,
     add_pump_argument,
     check_replaceable_dir,
+    csv_text,
     emit,
     info,
     load_pump_from_args,
-    programs_dir,
     replace_folder,
     write_json,
 )
@@ -187,15 +187,6 @@ def _owns(name: str) -> bool:
     return _OUTPUT_NAMES.fullmatch(name) is not None
 
 
-def _csv_text(rows: list[dict]) -> str:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buffer.getvalue()
-
-
 def run(args: argparse.Namespace) -> int:
     from ..calibration.keys import parse_bounds
     from ..design import OBJECTIVES, DesignProblem, variables_for
@@ -234,7 +225,6 @@ def run(args: argparse.Namespace) -> int:
         names,
         op,
         hold_displacement=args.hold_displacement,
-        programs=programs_dir(args),
         progress=say,
     )
     res = optimise(
@@ -273,9 +263,8 @@ def run(args: argparse.Namespace) -> int:
             header=optimised.description,
             profile_name="pump.bore.csv",
         )
-        atomic_rows = point_rows(res)
-        (stage / "history.csv").write_text(_csv_text(res.history), encoding="utf-8")
-        (stage / "points.csv").write_text(_csv_text(atomic_rows), encoding="utf-8")
+        (stage / "history.csv").write_text(csv_text(res.history), encoding="utf-8")
+        (stage / "points.csv").write_text(csv_text(point_rows(res)), encoding="utf-8")
         plots = [str(out_dir / "convergence.png"), str(out_dir / "trapped_pressure.png")]
         convergence_figure(res, stage / "convergence.png")
         trapped_pressure_figure(res, stage / "trapped_pressure.png")

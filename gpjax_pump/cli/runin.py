@@ -18,9 +18,7 @@ a DIR holding anything else is refused before any work.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
-import io
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +31,7 @@ from .common import (
     add_number_option,
     add_pump_argument,
     check_replaceable_dir,
+    csv_text,
     emit,
     geometry_of,
     info,
@@ -127,15 +126,6 @@ def _owns(name: str) -> bool:
     return _OUTPUT_NAMES.fullmatch(name) is not None
 
 
-def _csv_text(rows: list[dict]) -> str:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buffer.getvalue()
-
-
 def run(args: argparse.Namespace) -> int:
     from ..bench.runin import DEFAULT_MAX_PASSES, run_in
     from ..pump.loader import dump_pump
@@ -176,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
     def write(stage: Path) -> dict:
         named = dataclasses.replace(worn, name=worn_name, description=header)
         dump_pump(named, stage / pump_file.name, header=header, profile_name="bore.csv")
-        atomic_write_text(stage / "steps.csv", _csv_text(res.step_rows()))
+        atomic_write_text(stage / "steps.csv", csv_text(res.step_rows()))
         plots = []
         if args.plot:
             from ..plots.runin import bore_profile_figure

@@ -305,11 +305,7 @@ def variables_for(pump: Pump, keys: Sequence[str], bounds: dict | None) -> list[
 
 
 class DesignProblem:
-    """Objectives and constraints of a pump over operating points, in the variables' u.
-
-    ``programs``: a folder for the exported programs (:func:`gpjax_pump.exported.cached_call`),
-    so that a second study of the same shape loads its program instead of compiling it.
-    """
+    """Objectives and constraints of a pump over operating points, in the variables' u."""
 
     def __init__(
         self,
@@ -320,7 +316,6 @@ class DesignProblem:
         *,
         geometry=None,
         hold_displacement: bool = False,
-        programs=None,
         progress=None,
     ):
         self.pump = pump
@@ -332,7 +327,6 @@ class DesignProblem:
             raise ValueError("op: a design study needs a 1-D batch of operating points")
         op = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x, float), shape), op)
         self.op = op
-        self.programs = programs
         self.progress = progress or (lambda msg: None)
         self.rebuild = any(is_geometry_key(k) for k in self.keys) or hold_displacement
         scale = np.array([v.scale for v in self.variables])
